@@ -12,8 +12,14 @@ channel with message encoding ``cdr`` and a ``ros2msg`` schema built by
 so Foxglove decodes the live view exactly as it decodes a recording. The messages are
 forwarded as the CDR bytes they arrived in (raw subscriptions, no deserialization).
 
-* Discovery: the ROS graph is looked at every ``discovery_period_s`` (wall time); a new
-  topic gets its channel and subscription then. ``/parameter_events`` is left out.
+* Channels: every topic of the graph's conventions (``RECORDED_TOPICS`` in this node's
+  namespace) has its channel before the server accepts a viewer, so a viewer sees them all
+  from its first connection; the subscription follows when the topic has a publisher. The
+  ROS graph is looked at every ``discovery_period_s`` (wall time); any other topic gets its
+  channel and subscription then. ``/parameter_events`` is left out. (foxglove-sdk 0.30.3
+  sends the advertisement of a channel created while a viewer is connected before it
+  accepts that viewer's subscription to it, so a fast viewer can be told "Unknown channel
+  ID" for such a late topic; reconnecting the viewer shows it.)
 * QoS: transient local (and reliable) where every publisher of the topic offers it (the
   plan and its Path: a late joiner gets them), best effort otherwise, so the bridge never
   holds up a reliable lockstep publisher. The latest message of a transient-local topic
@@ -30,7 +36,7 @@ from dataclasses import dataclass
 import threading
 from typing import Any
 
-from agas_msgs.conventions import TOPIC_CLOCK
+from agas_msgs.conventions import qualified, RECORDED_TOPICS, TOPIC_CLOCK
 from agas_msgs.node_support import ConfigError, declare, run_node
 from agas_tools.bag_writer import (
     message_definition,
@@ -59,7 +65,8 @@ class BridgedTopic:
     name: str
     type_name: str
     channel: foxglove.Channel
-    latched: bool
+    latched: bool = False
+    subscribed: bool = False
     last: bytes | None = None
 
 
@@ -108,6 +115,9 @@ class FoxgloveBridgeNode(Node):
         self._topics: dict[str, BridgedTopic] = {}
         self._refused: set[str] = set()
         capabilities = [Capability.Time] if self._sim_time else []
+        for relative, (type_name, _qos) in RECORDED_TOPICS.items():
+            self._channel(qualified(relative, self.get_namespace()), type_name)
+        self._discover()
         try:
             self._server = foxglove.start_server(
                 name=f'AGAS {self.get_namespace()}', host=host, port=port,
@@ -118,7 +128,6 @@ class FoxgloveBridgeNode(Node):
                               f'{error}') from None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(period_s, self._discover, clock=self._steady)
-        self._discover()
         self.get_logger().info(f'Foxglove WebSocket server on ws://{host}:{port} '
                                f'(sim time {self._sim_time})')
 
@@ -126,38 +135,53 @@ class FoxgloveBridgeNode(Node):
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self._topics or name in self._refused or name in SKIPPED_TOPICS:
+            topic = self._topics.get(name)
+            if (topic is not None and topic.subscribed) or name in self._refused \
+                    or name in SKIPPED_TOPICS:
                 continue
             if len(types) != 1:
                 self._refuse(name, f'it has {len(types)} types')
                 continue
-            self._bridge(name, types[0])
+            if topic is not None and topic.type_name != types[0]:
+                self._refuse(name, f'its type is {types[0]}, not {topic.type_name}')
+                continue
+            if topic is None:
+                topic = self._channel(name, types[0])
+            if topic is not None:
+                self._subscribe(topic)
 
     def _refuse(self, name: str, why: str) -> None:
         self._refused.add(name)
         self.get_logger().warning(f'{name} is not forwarded: {why}')
 
-    def _bridge(self, name: str, type_name: str) -> None:
+    def _channel(self, name: str, type_name: str) -> BridgedTopic | None:
+        """Advertise a channel for a topic (its subscription comes with a publisher)."""
         try:
             schema = message_definition(type_name)
-            cls = message_class(type_name)
+            message_class(type_name)
         except (MessageDefinitionError, RecorderError, ValueError) as error:
             self._refuse(name, str(error))
-            return
-        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(name)]
-        if not offered:
-            return  # only subscribers so far: look again later
-        qos = bridge_qos(offered)
+            return None
         channel = foxglove.Channel(
             name, message_encoding=MESSAGE_ENCODING,
             schema=foxglove.Schema(name=type_name, encoding=SCHEMA_ENCODING,
                                    data=schema.encode('utf-8')))
-        topic = BridgedTopic(name, type_name, channel,
-                             qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+        topic = BridgedTopic(name, type_name, channel)
         with self._lock:
             self._topics[name] = topic
-        self.create_subscription(cls, name, lambda data, t=topic: self._forward(t, data),
-                                 qos, raw=True)
+        return topic
+
+    def _subscribe(self, topic: BridgedTopic) -> None:
+        """Subscribe to a topic's publishers, with the QoS they offer (look again later)."""
+        offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic.name)]
+        if not offered:
+            return  # only subscribers so far: look again later
+        qos = bridge_qos(offered)
+        with self._lock:
+            topic.latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            topic.subscribed = True
+        self.create_subscription(message_class(topic.type_name), topic.name,
+                                 lambda data, t=topic: self._forward(t, data), qos, raw=True)
 
     # ------------------------------------------------------------------ messages
 

@@ -9,7 +9,7 @@
 // @foxglove/rosmsg2-serialization. Exits 0 as soon as every topic of --topics has been
 // advertised and has at least one decoded message (with --until-close: when the server
 // closes the connection after that, so every message of the run is counted), 1 on a
-// decode error or at the timeout, 2 on usage. Prints one JSON line: {"url", "channels": {topic: {"type", "encoding",
+// decode error or at the timeout, 2 on usage. Prints one JSON line: {"url", "connections", "channels": {topic: {"type", "encoding",
 // "schemaEncoding", "decoded"}}, "time_messages", "errors": [...], "missing": [...]}.
 'use strict';
 
@@ -41,9 +41,8 @@ function main() {
     process.stderr.write('usage: node check_live.js ws://HOST:PORT --topics /a,/b [--timeout-s S] [--until-close]\n');
     process.exit(2);
   }
-  const report = { url: args.url, channels: {}, time_messages: 0, unadvertised: [], errors: [],
-    missing: [] };
-  const readers = new Map();      // subscription id -> {topic, reader}
+  const report = { url: args.url, channels: {}, connections: 0, time_messages: 0,
+    unadvertised: [], errors: [], missing: [] };
   let client = null;
   let finished = false;
 
@@ -61,27 +60,41 @@ function main() {
 
   setTimeout(() => finish(1), args.timeoutS * 1000);
 
+  // Each connection has its own client, subscriptions and handlers: an event of an
+  // earlier (closed) connection never subscribes on a later one, whose channel ids the
+  // server has not advertised to it yet.
+  let connection = 0;
   const connect = () => {
+    connection += 1;
+    const mine = connection;
+    const current = () => mine === connection && !finished;
     const ws = new WebSocket(args.url, [SUBPROTOCOL]);
     ws.binaryType = 'arraybuffer';
     ws.on('error', () => {});       // the client below reports; a refused connection retries
-    client = new FoxgloveClient({ ws });
-    readers.clear();                // subscription ids are per connection
-    client.on('close', () => {
-      if (finished) return;
-      if (args.untilClose && complete()) finish(report.errors.length ? 1 : 0);
-      else setTimeout(connect, 200);
+    const conn = new FoxgloveClient({ ws });
+    client = conn;
+    const readers = new Map();      // subscription id -> {topic, reader}, of this connection
+    conn.on('open', () => { report.connections += 1; });
+    conn.on('close', () => {
+      if (!current()) return;
+      if (args.untilClose && report.connections > 0) {
+        finish(complete() && !report.errors.length ? 0 : 1);   // the server ended the run
+      } else {
+        setTimeout(connect, 200);                               // not up yet: retry
+      }
     });
-    client.on('error', () => {});
-    client.on('time', () => { report.time_messages += 1; });
-    client.on('unadvertise', (ids) => { report.unadvertised.push(...ids); });
-    client.on('status', (status) => {
-      if (status.level >= 2) report.errors.push(`server: ${status.message}`);
+    conn.on('error', () => {});
+    conn.on('time', () => { if (current()) report.time_messages += 1; });
+    conn.on('unadvertise', (ids) => { if (current()) report.unadvertised.push(...ids); });
+    conn.on('status', (status) => {
+      if (current() && status.level >= 2) report.errors.push(`server: ${status.message}`);
     });
-    client.on('advertise', (channels) => {
+    conn.on('advertise', (channels) => {
+      if (!current()) return;
       for (const channel of channels) {
-        const entry = { type: channel.schemaName, encoding: channel.encoding,
-          schemaEncoding: channel.schemaEncoding, decoded: 0 };
+        const entry = report.channels[channel.topic] || { decoded: 0 };
+        Object.assign(entry, { type: channel.schemaName, encoding: channel.encoding,
+          schemaEncoding: channel.schemaEncoding });
         report.channels[channel.topic] = entry;
         if (channel.encoding !== 'cdr' || channel.schemaEncoding !== 'ros2msg') {
           report.errors.push(`${channel.topic}: encoding ${channel.encoding} / ${channel.schemaEncoding}`);
@@ -94,11 +107,12 @@ function main() {
           report.errors.push(`${channel.topic} (${channel.schemaName}): ${error.message}`);
           continue;
         }
-        const id = client.subscribe(channel.id);
+        const id = conn.subscribe(channel.id);
         readers.set(id, { topic: channel.topic, reader });
       }
     });
-    client.on('message', ({ subscriptionId, data }) => {
+    conn.on('message', ({ subscriptionId, data }) => {
+      if (!current()) return;
       const sub = readers.get(subscriptionId);
       if (!sub) return;
       try {
