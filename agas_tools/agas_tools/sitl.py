@@ -71,7 +71,7 @@ from agas_tools.processes import (
 from geometry_msgs.msg import QuaternionStamped
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import NavSatFix
@@ -143,6 +143,8 @@ class SitlOptions:
             its parameters; ``--config``, ``--law``, ``--law-param``, ``--enforce-budget``).
         foxglove_port: run a Foxglove WebSocket server on this port (None: none).
         gps_period_s, compass_period_s: sensor periods, s (default: the control period).
+        compose: every node in this one process, on one executor
+            (:mod:`agas_tools.sitl_compose`); False: one process per node.
     """
 
     seed: int
@@ -157,6 +159,7 @@ class SitlOptions:
     foxglove_port: int | None = None
     gps_period_s: float | None = None
     compass_period_s: float | None = None
+    compose: bool = False
 
 
 @dataclass
@@ -449,6 +452,14 @@ class SitlSupervisor:
 
     # -------------------------------------------------------------- processes
 
+    def init_arguments(self, logs: Path) -> list[str] | None:
+        """Arguments of this process's rclpy context (None: none)."""
+        return None
+
+    def make_executor(self, context: Context) -> Executor:
+        """The supervisor's executor (its own node only: the nodes are processes)."""
+        return SingleThreadedExecutor(context=context)
+
     def _start(self, name: str, cmd: list[str], env: Mapping[str, str], logs: Path
                ) -> ManagedProcess:
         log_path = logs / f'{name}.log'
@@ -510,12 +521,13 @@ class SitlSupervisor:
         context = Context()
         with ros_environ(env):  # for this process's own rclpy participant
             node: SupervisorNode | None = None
-            executor: SingleThreadedExecutor | None = None
+            executor: Executor | None = None
             try:
                 rclpy.init(context=context, domain_id=lease.domain_id,
-                           signal_handler_options=SignalHandlerOptions.NO)
+                           signal_handler_options=SignalHandlerOptions.NO,
+                           args=self.init_arguments(run.logs))
                 node = SupervisorNode(context)
-                executor = SingleThreadedExecutor(context=context)
+                executor = self.make_executor(context)
                 executor.add_node(node)
                 self._fly(run, env, node, executor, result)
                 result.ok = True
@@ -693,6 +705,9 @@ def run_sitl(options: SitlOptions, out: IO[str] = sys.stdout, err: IO[str] = sys
              ) -> int:
     """Run ``agas sitl``; return the exit code (0 at touchdown, 1 on a failure)."""
     supervisor = SitlSupervisor(options, out, err)
+    if options.compose:
+        from agas_tools.sitl_compose import ComposedSupervisor
+        supervisor = ComposedSupervisor(options, out, err)
     with supervisor.stop:
         result = supervisor.run()
     return EXIT_OK if result.ok else EXIT_FAILED

@@ -33,12 +33,13 @@ ROOT = Path(__file__).resolve().parents[2]
 EQUIVALENCE_SEEDS = (1, 2, 9)
 """SA off / 19 inputs, SA on / 9 inputs, SA off / 34 inputs over 194 s."""
 
-EQUIVALENCE_CASES = ([('paper', seed) for seed in EQUIVALENCE_SEEDS]
-                     + [('wind_ipp', seed) for seed in EQUIVALENCE_SEEDS]
-                     + [('example_proportional', 1)])
+EQUIVALENCE_CASES = ([('paper', seed, False) for seed in EQUIVALENCE_SEEDS]
+                     + [('wind_ipp', seed, False) for seed in EQUIVALENCE_SEEDS]
+                     + [('example_proportional', 1, False), ('wind_ipp', 2, True)])
 """The paper's law, the wind-estimating law (its filter state must evolve identically in
 the node, N = 1, and in the batch engine) and the plug-in of examples/agas_example_law,
-found by its entry point in both processes."""
+found by its entry point in both processes; and one drop with every node in one process
+(``--compose``: SA on, the stateful law)."""
 
 LANDING_TOLERANCE_M = 0.01
 
@@ -47,13 +48,15 @@ def _letters(released: np.ndarray) -> str:
     return ''.join(name for name, on in zip(RISER_NAMES, released) if on)
 
 
-@pytest.mark.parametrize(('law', 'seed'), EQUIVALENCE_CASES)
-def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, tmp_path: Path) -> None:
+@pytest.mark.parametrize(('law', 'seed', 'compose'), EQUIVALENCE_CASES)
+def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, compose: bool,
+                                                  tmp_path: Path) -> None:
     """Same seed and law: same landing point, inputs and per-step riser commands as
-    batch.fly."""
+    batch.fly, whether the nodes are processes or composed in one."""
     result_file = tmp_path / 'result.json'
     sitl = SitlProcess('--seed', str(seed), '--law', law, '--json', str(result_file),
-                       '--run-dir', str(tmp_path / 'run'), cwd=tmp_path)
+                       '--run-dir', str(tmp_path / 'run'), *(['--compose'] if compose else []),
+                       cwd=tmp_path)
     code, out, err = sitl.finish(timeout_s=90.0)
     assert code == 0, f'agas sitl failed ({code}):\n{out}\n{err}'
     graph = json.loads(result_file.read_text())
@@ -75,6 +78,8 @@ def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, tmp_path:
     assert graph['flight_time_s'] == pytest.approx(float(batch.flight_time_s[0]), abs=1e-9)
     assert graph['bag'] is None
     assert 'touchdown' in out and 'miss' in out
+    if compose:  # every node was built in the agas sitl process itself
+        assert len(sitl.pids) == 6 and set(sitl.pids.values()) == {sitl.popen.pid}
     for name, pid in sitl.pids.items():
         assert not pid_alive(pid), f'{name} (pid {pid}) outlived agas sitl'
 

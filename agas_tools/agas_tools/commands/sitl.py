@@ -36,6 +36,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--compass-period', type=float, default=None, metavar='S',
                         dest='compass_period_s', help='time between compass samples, s; '
                         'each fix uses the latest (default 1)')
+    parser.add_argument('--compose', action='store_true',
+                        help='run every node in this one process on one executor, as a ROS 2 '
+                             'component container does (faster start-up and drop); default: '
+                             'one process per node')
     parser.add_argument('--run-dir', type=Path, metavar='DIR',
                         help='directory for the soundings, params files and node logs '
                              '(default: a new temporary directory)')
@@ -93,4 +97,5 @@ def run(args: argparse.Namespace) -> int:
                                 overwrite=args.overwrite, json_path=args.json_path,
                                 rate=args.rate, timeout_s=args.timeout_s, config=study,
                                 foxglove_port=foxglove_port, gps_period_s=args.gps_period_s,
-                                compass_period_s=args.compass_period_s))
+                                compass_period_s=args.compass_period_s,
+                                compose=args.compose))
