@@ -14,6 +14,11 @@ lockstep protocol of ARCHITECTURE.md ("Time stepping"):
    ``t_{k+1} / r`` wall seconds after the first command, e.g. real time for r = 1).
 4. While waiting, a wall-clock (steady) timer re-publishes the current step every
    ``resend_period_s``, so start-up order and late joiners never deadlock.
+4a. With ``step_ack_topic`` set (``agas sitl --record``: the recorder's ``ack_topic``) it
+   also does not integrate past ``t_k`` until a ``std_msgs/Header`` stamped ``t_k`` or
+   later has arrived there: the recorder has step ``k`` (up to its riser command) in its
+   file, so the graph never runs more than one step ahead of the recording (a SIGKILLed
+   recorder loses at most one step of sim time, however busy the machine).
 5. At touchdown it publishes one last truth with ``landed`` true (position = the
    interpolated landing point, ``t_s`` = the landing time) and stops stepping.
 
@@ -30,6 +35,7 @@ from agas_msgs.conventions import (
     QOS_CLOCK,
     QOS_COMMAND,
     QOS_LOCKSTEP,
+    QOS_PLAN,
     TOPIC_CLOCK,
     TOPIC_RISER_COMMAND,
     TOPIC_TRUTH,
@@ -82,6 +88,7 @@ class PlantNodeConfig:
     rate: float = 0.0
     resend_period_s: float = 0.1
     wait_for_subscribers: int = 0
+    step_ack_topic: str = ''
 
     def __post_init__(self) -> None:
         """Check what the descriptor ranges cannot express.
@@ -156,6 +163,10 @@ def declare_config(node: Node) -> PlantNodeConfig:
                                      'publish step 0 only once this many subscriptions have '
                                      'matched the truth topic (0 = at once)',
                                      min_value=0, max_value=1000),
+        step_ack_topic=declare(node, 'step_ack_topic', d.step_ack_topic,
+                               "std_msgs/Header topic of a recorder's acknowledgements: do "
+                               'not integrate past step k before one stamped t_k arrives '
+                               "('' = do not wait)"),
     )
 
 
@@ -201,6 +212,10 @@ class PlantSimulatorNode(Node):
         self._truth_pub = self.create_publisher(PlantStateMsg, TOPIC_TRUTH, QOS_LOCKSTEP)
         self.create_subscription(RiserCommand, TOPIC_RISER_COMMAND, self._on_command,
                                  QOS_COMMAND)
+        self._acked_ns = -1                         # latest acknowledged stamp (step_ack_topic)
+        self._held: RiserCommand | None = None      # the command of step k, waiting for the ack
+        if cfg.step_ack_topic:  # the latest acknowledgement, also for a late match
+            self.create_subscription(Header, cfg.step_ack_topic, self._on_ack, QOS_PLAN)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._gate = SubscriberGate(self._truth_pub, cfg.wait_for_subscribers)
 
@@ -283,6 +298,20 @@ class PlantSimulatorNode(Node):
         if stamp_to_ns(msg.header.stamp) != self._stamp_ns(self._k):
             self._stats['ignored'] += 1
             return
+        if self.config.step_ack_topic and self._acked_ns < self._stamp_ns(self._k):
+            self._held = msg  # integrated once the recorder has step k (_on_ack)
+            return
+        self._step(msg)
+
+    def _on_ack(self, msg: Header) -> None:
+        """Note an acknowledgement; step with a held command once it covers step k."""
+        self._acked_ns = max(self._acked_ns, stamp_to_ns(msg.stamp))
+        held, self._held = self._held, None
+        if held is not None:
+            self._on_command(held)
+
+    def _step(self, msg: RiserCommand) -> None:
+        """Integrate one control period holding ``msg`` and publish (or pace) step k + 1."""
         now_s = time.monotonic()
         if self._k > 0:  # step 0 waits for the graph to come up: not a round trip
             self._stats['wait_s'] += now_s - self._last_publish_s
@@ -349,6 +378,13 @@ class PlantSimulatorNode(Node):
             f'{round_trip_ms:.2f} ms/step, {self._stats["resends"]} resends, '
             f'{self._stats["ignored"]} stale commands ignored')
         self._publish_current()
+
+    def destroy_node(self) -> None:
+        """Log where the drop was (a run stopped before touchdown), then destroy."""
+        if not self._landed:
+            self.get_logger().info(
+                f'stopped at step {self._k} (t {self._current.t_s:.2f} s), not landed')
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

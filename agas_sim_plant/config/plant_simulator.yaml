@@ -18,6 +18,7 @@
     rate: 0.0                   # sim s per wall s: 0 = as fast as possible, 1.0 = real time
     resend_period_s: 0.1        # wall period of re-publishing a step while waiting, s
     wait_for_subscribers: 0     # publish step 0 once this many truth subscriptions matched
+    step_ack_topic: ''          # a recorder's ack topic: never integrate past what it has
     # Model parameters, one per field of the core's dataclass (`agas config show` gives
     # each one's unit and source; `agas sitl --config FILE` sets them from a study config).
     canopy_model:  # values of the canopy set (here c9's); overrides fly another canopy

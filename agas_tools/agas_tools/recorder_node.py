@@ -28,6 +28,17 @@ still heard). The offered profiles of the publishers go into the bag's channel m
 Durability: the file is flushed at least every ``flush_period_s`` (wall time), so a
 SIGKILL loses at most that much; SIGINT/SIGTERM or ``stop_when_landed`` close the file
 with its summary and index.
+
+Keeping up (``ack_topic``, set by ``agas sitl --record``): after each riser command (the
+message that closes a lockstep step: truth, fix and heading of step ``k`` came before it)
+the recorder flushes the file and publishes the command's stamp (``std_msgs/Header``) on
+``ack_topic``; the plant (its ``step_ack_topic``) does not integrate past a step the
+recorder has not acknowledged, so at ``--rate 0`` the graph goes at the recorder's pace
+instead of leaving it behind. The recorder then spins rclpy's ``EventsExecutor``, which
+runs callbacks in the order the messages arrived: when the command of ``t_k`` is written,
+so is everything that arrived before it (``SingleThreadedExecutor`` takes one message per
+topic per turn, so a busy topic such as ``/diagnostics`` would fall behind). A SIGKILL
+then loses at most the last step of sim time.
 """
 
 from __future__ import annotations
@@ -42,10 +53,11 @@ import sys
 import time
 from typing import Any, Callable
 
-from agas_msgs.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_STATUS
+from agas_msgs.conventions import NAMESPACE, qualified, QOS_PLAN, RECORDED_TOPICS, TOPIC_CLOCK
+from agas_msgs.conventions import TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_msgs.conventions import TOPIC_TRUTH, TOPIC_VIS_MARKERS
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import STOP_POLL_S, StopSignals
+from agas_msgs.node_support import ns_to_stamp, STOP_POLL_S, StopSignals
 from agas_tools.bag_writer import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
 from agas_tools.bag_writer import json_default, qos_to_dict
 from agas_tools.visualization import LANDING_MARKER_NS
@@ -54,7 +66,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -65,6 +77,7 @@ from rclpy.qos import (
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 RECORD_DEPTH = 1000
@@ -103,6 +116,7 @@ class RecorderConfig:
     use_sim_time: bool
     flush_period_s: float
     overwrite: bool
+    ack_topic: str = ''
 
 
 def default_output(now: datetime | None = None) -> Path:
@@ -317,6 +331,8 @@ class BagRecorderNode(Node):
                            starts_with_stamp(cls))
             self._subscribe(topic)
             self._topics.append(topic)
+        self._ack_pub = (self.create_publisher(Header, self.config.ack_topic, QOS_PLAN)
+                         if self.config.ack_topic else None)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.25, self.config.flush_period_s / 2.0), self._on_tick,
                           clock=steady)
@@ -350,12 +366,17 @@ class BagRecorderNode(Node):
             'longest time a message stays in memory before reaching the file, s',
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=1.0)])
         overwrite = declare('overwrite', False, 'replace an existing output file')
+        ack_topic = declare('ack_topic', '',
+                            "after each riser command: flush, then publish its stamp "
+                            "(std_msgs/Header) on this topic ('' = none; a lockstep plant's "
+                            'step_ack_topic waits for it)')
         use_sim_time = bool(self.get_parameter('use_sim_time').value)
         if not str(namespace).startswith('/'):
             raise RecorderError(f"parameter 'namespace' must be absolute, got {namespace!r}")
         return RecorderConfig(Path(output) if output else default_output(), str(namespace),
                               parse_run_metadata_json(str(metadata)), bool(stop_when_landed),
-                              use_sim_time, float(flush_period_s), bool(overwrite))
+                              use_sim_time, float(flush_period_s), bool(overwrite),
+                              str(ack_topic))
 
     # -- subscriptions -----------------------------------------------------------------
     def _subscribe(self, topic: _Topic) -> None:
@@ -416,6 +437,10 @@ class BagRecorderNode(Node):
         log_time = self._log_time_ns(stamp)
         self._writer.write(self._channel(topic), data, log_time,
                            stamp if stamp is not None else log_time)
+        if self._ack_pub is not None and topic.relative == TOPIC_RISER_COMMAND and \
+                stamp is not None:
+            self._writer.flush()  # step k is in the file: the plant may go past it
+            self._ack_pub.publish(Header(stamp=ns_to_stamp(stamp)))
         if self._watch is None:
             return
         if topic.relative == TOPIC_TRUTH:
@@ -471,7 +496,8 @@ def yaml_string(text: str) -> str:
 
 def recorder_arguments(output: str | Path, *, namespace: str = NAMESPACE,
                        run: dict[str, Any] | None = None, stop_when_landed: bool = False,
-                       use_sim_time: bool = False, overwrite: bool = False) -> list[str]:
+                       use_sim_time: bool = False, overwrite: bool = False,
+                       ack_topic: str = '') -> list[str]:
     """Build the ``--ros-args`` of a recorder process (for launchers and tests).
 
     The ``metadata`` JSON is passed as a YAML string: unquoted, rcl would read a JSON
@@ -487,7 +513,8 @@ def recorder_arguments(output: str | Path, *, namespace: str = NAMESPACE,
             '-p', f'metadata:={yaml_string(metadata)}',
             '-p', f'stop_when_landed:={bool_text(stop_when_landed)}',
             '-p', f'use_sim_time:={bool_text(use_sim_time)}',
-            '-p', f'overwrite:={bool_text(overwrite)}']
+            '-p', f'overwrite:={bool_text(overwrite)}',
+            *(['-p', f'ack_topic:={yaml_string(ack_topic)}'] if ack_topic else [])]
 
 
 def main(args: list[str] | None = None) -> int:
@@ -501,7 +528,7 @@ def main(args: list[str] | None = None) -> int:
         return _record(stop)
 
 
-def _drain(node: BagRecorderNode, executor: SingleThreadedExecutor, stop: StopSignals) -> None:
+def _drain(node: BagRecorderNode, executor: Executor, stop: StopSignals) -> None:
     """Record what is still queued after the landing.
 
     Spins until DRAIN_QUIET_S pass without a message (at most DRAIN_MAX_S): a busy recorder
@@ -516,6 +543,19 @@ def _drain(node: BagRecorderNode, executor: SingleThreadedExecutor, stop: StopSi
             return
 
 
+def recording_executor(node: BagRecorderNode) -> Executor:
+    """The recorder's executor: ``EventsExecutor`` when it acknowledges (see the module
+    docstring), else the ``SingleThreadedExecutor``."""
+    if node.config.ack_topic:
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # an rclpy without it: the order is then per turn, not per message
+            pass
+        else:
+            return EventsExecutor(context=node.context)
+    return SingleThreadedExecutor(context=node.context)
+
+
 def _record(stop: StopSignals) -> int:
     try:
         node = BagRecorderNode()
@@ -523,7 +563,7 @@ def _record(stop: StopSignals) -> int:
         print(f'bag_recorder: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = recording_executor(node)
     executor.add_node(node)
     try:
         while not stop.requested and not node.finished.done() and rclpy.ok():
