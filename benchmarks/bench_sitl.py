@@ -1,91 +1,112 @@
-"""Benchmark: one full drop through the ROS 2 node graph (`agas sitl`), and where the time goes.
+"""Benchmark `agas sitl` one process per node and composed (`--compose`).
 
-Goal (issue 5): real-time factor >= 20 (simulated flight time / wall time of the whole
-run, start-up included) on the 2-core machine. For each seed it runs the supervisor
-in-process (five node processes on a private ROS domain, no recorder unless --record) and
-prints the wall time split into start-up (processes, planning, discovery), the drop itself
-(first step to touchdown) and shutdown, the real-time factors, the cost per control step
-and per message, and the plant's own split of a step (integration vs waiting for the
-command round trip through GPS/compass/guidance). Run:
+One drop through the ROS 2 node graph, with every node in its own process and with every
+node in one process on one executor, and where the time goes.
 
-    source scripts/env.sh && python benchmarks/bench_sitl.py [--seeds 1 2 9] [--record]
+Goals (issue 14, item 5) for `agas sitl --seed 1` (a 164.5 s drop): the whole command >= 60x
+real time, the drop itself (first step to touchdown) >= 150x. Each mode runs the whole
+command (`agas sitl --seed S [--compose] --json F`) as a child process REPEAT times and
+prints the medians of:
+
+* whole: the child's wall time, interpreter start to exit (what a user waits for);
+* start-up: the supervisor's start to the first step (node start-up, planning, discovery);
+* drop: the first step to touchdown (the lockstep itself);
+* outside: whole minus the supervisor's start-to-touchdown (imports before the supervisor
+  starts, shutdown after touchdown).
+
+The figures depend on the load of the machine: run it on a quiet one, and say how loaded it
+was. Run:
+
+    source scripts/env.sh && python benchmarks/bench_sitl.py [--seeds 1] [--repeat 3] [--record]
 """
 
 from __future__ import annotations
 
 import argparse
-import io
+import json
+import os
 from pathlib import Path
-import re
+import shutil
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 
-from agas_guidance.batch import fly
-from agas_guidance.scenario import draw_scenario
-from agas_tools.sitl import SitlOptions, SitlSupervisor
-
-MESSAGES_PER_STEP = 6
-"""Published per control step: /clock, truth, fix, heading, riser command, status."""
-
-_TIMING = re.compile(r'integration ([\d.]+) ms/step, truth -> command round trip ([\d.]+) ms')
+MODES = (('processes', ()), ('compose', ('--compose',)))
+WHOLE_GOAL_RTF = 60.0
+DROP_GOAL_RTF = 150.0
 
 
-def bench_seed(seed: int, root: Path, record: bool) -> dict[str, float]:
-    """Fly one seed through the graph; return its figures."""
-    run_dir = root / f'seed{seed}'
-    options = SitlOptions(seed=seed, run_dir=run_dir,
-                          record=root / f'seed{seed}.mcap' if record else None)
+def agas_command() -> list[str]:
+    """Return the `agas` command as a user runs it (the venv's wrapper), else `python -m`."""
+    found = shutil.which('agas')
+    return [found] if found else [sys.executable, '-m', 'agas_tools.cli']
+
+
+def run_once(seed: int, extra: tuple[str, ...], work: Path, record: bool, index: int
+             ) -> dict[str, float]:
+    """Run `agas sitl` once as a child process; return its figures."""
+    result_file = work / f'result-{seed}-{index}.json'
+    args = [*agas_command(), 'sitl', '--seed', str(seed), '--json', str(result_file), *extra]
+    if record:
+        args += ['--record', str(work / f'drop-{seed}-{index}.mcap'), '--overwrite']
     start_s = time.perf_counter()
-    result = SitlSupervisor(options, out=io.StringIO()).run()
-    total_s = time.perf_counter() - start_s
-    if not result.ok:
-        raise SystemExit(f'seed {seed}: agas sitl failed: {result.message}')
-    plant_log = (run_dir / 'logs' / 'plant_simulator.log').read_text()
-    timing = _TIMING.search(plant_log)
-    t0 = time.perf_counter()
-    fly([draw_scenario(seed)])
-    batch_s = time.perf_counter() - t0
-    return {
-        'seed': seed, 'flight_s': result.flight_time_s, 'steps': result.steps,
-        'total_s': total_s, 'wall_s': result.wall_s, 'plan_s': result.plan_wall_s,
-        'startup_s': result.startup_wall_s, 'drop_s': result.drop_wall_s,
-        'shutdown_s': total_s - result.wall_s,
-        'integrate_ms': float(timing.group(1)) if timing else float('nan'),
-        'round_trip_ms': float(timing.group(2)) if timing else float('nan'),
-        'batch_s': batch_s,
-    }
+    done = subprocess.run(args, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          text=True, check=False)
+    whole_s = time.perf_counter() - start_s
+    if done.returncode != 0:
+        raise SystemExit(f'seed {seed} {extra}: agas sitl failed ({done.returncode}):\n'
+                         f'{done.stderr}')
+    result = json.loads(result_file.read_text())
+    return {'whole_s': whole_s, 'startup_s': result['startup_wall_s'],
+            'drop_s': result['drop_wall_s'], 'supervisor_s': result['wall_s'],
+            'flight_s': result['flight_time_s'], 'steps': result['steps'],
+            'landing': (result['landing_east_m'], result['landing_north_m'],
+                        result['inputs_used'])}
 
 
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 9])
+    parser.add_argument('--seeds', type=int, nargs='+', default=[1])
+    parser.add_argument('--repeat', type=int, default=3, help='runs per mode (median)')
     parser.add_argument('--record', action='store_true', help='also record an MCAP bag')
     args = parser.parse_args()
+    print(f'load average before: {" ".join(f"{x:.2f}" for x in os.getloadavg())} '
+          f'({os.cpu_count()} cores)')
+    print(f'{"seed":>4} {"mode":>9} | {"whole":>6} {"RTF":>6} | {"start-up":>8} '
+          f'{"drop":>6} {"drop RTF":>8} {"ms/step":>7} | {"outside":>7} | landing')
+    verdicts = []
     with tempfile.TemporaryDirectory(prefix='agas-bench-sitl-') as tmp:
-        rows = [bench_seed(seed, Path(tmp), args.record) for seed in args.seeds]
-    print(f'{"seed":>5} {"flight":>8} {"steps":>5} | {"to touchdown":>12} {"RTF":>6} | '
-          f'{"start-up":>8} {"(plan)":>7} {"drop":>6} {"drop RTF":>8} {"shutdown":>8} | '
-          f'{"ms/step":>7} {"integr.":>7} {"rtrip":>6} {"ms/msg":>6} | {"batch.fly":>9}')
-    for r in rows:
-        per_step_ms = 1e3 * r['drop_s'] / r['steps']
-        print(f'{r["seed"]:>5} {r["flight_s"]:7.1f}s {r["steps"]:>5} | '
-              f'{r["wall_s"]:11.2f}s {r["flight_s"] / r["wall_s"]:5.1f}x | '
-              f'{r["startup_s"]:7.2f}s {r["plan_s"]:6.2f}s {r["drop_s"]:5.2f}s '
-              f'{r["flight_s"] / r["drop_s"]:7.0f}x {r["shutdown_s"]:7.2f}s | '
-              f'{per_step_ms:7.2f} {r["integrate_ms"]:7.2f} {r["round_trip_ms"]:6.2f} '
-              f'{per_step_ms / MESSAGES_PER_STEP:6.2f} | {r["batch_s"]:8.2f}s')
-    worst = min(r['flight_s'] / r['wall_s'] for r in rows)
-    print('columns: "to touchdown" = wall time from `agas sitl` start to touchdown (start-up '
-          'included); start-up = until the first step (processes, planning, discovery); '
-          '(plan) = until the plan was received; drop = first step to touchdown; shutdown = '
-          'after touchdown until every process is reaped; ms/step = drop / steps; integr. = '
-          'plant integration per step; rtrip = truth -> fix/heading -> command round trip '
-          f'per step; ms/msg = ms/step / {MESSAGES_PER_STEP} messages published per step; '
-          'batch.fly = the same drop in the numpy batch engine.')
-    print(f'goal: real-time factor >= 20x (start-up included) -> worst {worst:.1f}x: '
-          f'{"met" if worst >= 20 else "NOT met"}')
+        for seed in args.seeds:
+            for mode, extra in MODES:
+                runs = [run_once(seed, extra, Path(tmp), args.record, i)
+                        for i in range(args.repeat)]
+                med = {key: statistics.median(r[key] for r in runs)
+                       for key in ('whole_s', 'startup_s', 'drop_s', 'supervisor_s')}
+                flight_s, steps = runs[0]['flight_s'], runs[0]['steps']
+                landings = {r['landing'] for r in runs}
+                whole_rtf, drop_rtf = flight_s / med['whole_s'], flight_s / med['drop_s']
+                east, north, inputs = runs[0]['landing']
+                print(f'{seed:>4} {mode:>9} | {med["whole_s"]:5.2f}s {whole_rtf:5.1f}x | '
+                      f'{med["startup_s"]:7.2f}s {med["drop_s"]:5.2f}s {drop_rtf:7.0f}x '
+                      f'{1e3 * med["drop_s"] / steps:7.2f} | '
+                      f'{med["whole_s"] - med["supervisor_s"]:6.2f}s | '
+                      f'{east:+.2f} E {north:+.2f} N, {inputs} inputs'
+                      f'{"" if len(landings) == 1 else " (RUNS DIFFER)"}')
+                verdicts.append((seed, mode, whole_rtf, drop_rtf))
+    print(f'load average after: {" ".join(f"{x:.2f}" for x in os.getloadavg())}')
+    print(f'columns: medians of {args.repeat} runs; whole = the `agas sitl` process, start to '
+          'exit; RTF = flight time / whole; start-up = supervisor start to the first step; '
+          'drop = first step to touchdown; outside = whole minus supervisor start to '
+          'touchdown (imports, shutdown).')
+    for seed, mode, whole_rtf, drop_rtf in verdicts:
+        print(f'goal seed {seed} {mode}: whole >= {WHOLE_GOAL_RTF:g}x -> {whole_rtf:.1f}x '
+              f'{"met" if whole_rtf >= WHOLE_GOAL_RTF else "NOT met"}; drop >= '
+              f'{DROP_GOAL_RTF:g}x -> {drop_rtf:.0f}x '
+              f'{"met" if drop_rtf >= DROP_GOAL_RTF else "NOT met"}')
 
 
 if __name__ == '__main__':

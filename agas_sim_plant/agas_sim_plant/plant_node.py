@@ -16,9 +16,9 @@ lockstep protocol of ARCHITECTURE.md ("Time stepping"):
    ``resend_period_s``, so start-up order and late joiners never deadlock.
 4a. With ``step_ack_topic`` set (``agas sitl --record``: the recorder's ``ack_topic``) it
    also does not integrate past ``t_k`` until a ``std_msgs/Header`` stamped ``t_k`` or
-   later has arrived there: the recorder has step ``k`` (up to its riser command) in its
-   file, so the graph never runs more than one step ahead of the recording (a SIGKILLed
-   recorder loses at most one step of sim time, however busy the machine).
+   later has arrived there: the recorder has every stream of step ``k`` in its file, so
+   the graph never runs more than one step ahead of the recording (a SIGKILLed recorder
+   loses at most one step of sim time, however busy the machine).
 5. At touchdown it publishes one last truth with ``landed`` true (position = the
    interpolated landing point, ``t_s`` = the landing time) and stops stepping.
 

@@ -29,16 +29,19 @@ Durability: the file is flushed at least every ``flush_period_s`` (wall time), s
 SIGKILL loses at most that much; SIGINT/SIGTERM or ``stop_when_landed`` close the file
 with its summary and index.
 
-Keeping up (``ack_topic``, set by ``agas sitl --record``): after each riser command (the
-message that closes a lockstep step: truth, fix and heading of step ``k`` came before it)
-the recorder flushes the file and publishes the command's stamp (``std_msgs/Header``) on
-``ack_topic``; the plant (its ``step_ack_topic``) does not integrate past a step the
-recorder has not acknowledged, so at ``--rate 0`` the graph goes at the recorder's pace
-instead of leaving it behind. The recorder then spins rclpy's ``EventsExecutor``, which
-runs callbacks in the order the messages arrived: when the command of ``t_k`` is written,
-so is everything that arrived before it (``SingleThreadedExecutor`` takes one message per
-topic per turn, so a busy topic such as ``/diagnostics`` would fall behind). A SIGKILL
-then loses at most the last step of sim time.
+Keeping up (``ack_topic``, set by ``agas sitl --record``): once every stream of a lockstep
+step (:data:`STEP_STREAMS`: clock, truth, fix, heading, riser command, guidance status)
+has a message stamped ``t_k`` or later in the bag, the recorder flushes the file and
+publishes ``t_k`` (``std_msgs/Header``) on ``ack_topic``; the plant (its
+``step_ack_topic``) does not integrate past a step the recorder has not acknowledged, so
+at ``--rate 0`` the graph goes at the recorder's pace instead of leaving it behind, and a
+SIGKILL loses at most the last step of sim time. (A minimum over the streams, not the
+arrival of one message: DDS does not order the messages of different writers, and a
+reliable message repaired after a loss arrives late.) The recorder then spins rclpy's
+``EventsExecutor``, which runs callbacks in the order the messages arrived, so the other
+streams (diagnostics, visualization) are written as they come, too
+(``SingleThreadedExecutor`` takes one message per topic per turn: a topic with several
+messages per step, such as ``/diagnostics``, falls behind).
 """
 
 from __future__ import annotations
@@ -53,8 +56,8 @@ import sys
 import time
 from typing import Any, Callable
 
-from agas_msgs.conventions import NAMESPACE, qualified, QOS_PLAN, RECORDED_TOPICS, TOPIC_CLOCK
-from agas_msgs.conventions import TOPIC_RISER_COMMAND, TOPIC_STATUS
+from agas_msgs.conventions import NAMESPACE, QOS_PLAN, qualified, RECORDED_TOPICS, TOPIC_CLOCK
+from agas_msgs.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_msgs.conventions import TOPIC_TRUTH, TOPIC_VIS_MARKERS
 from agas_msgs.msg import PlantState
 from agas_msgs.node_support import ns_to_stamp, STOP_POLL_S, StopSignals
@@ -97,6 +100,10 @@ DRAIN_MAX_S = 5.0
 VIEW_GRACE_S = 10.0
 """With stop_when_landed: longest wall time to wait after touchdown for the landing marker
 of the visualization node (when one is in the graph), s."""
+
+STEP_STREAMS = (TOPIC_CLOCK, TOPIC_TRUTH, TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND,
+                TOPIC_STATUS)
+"""The streams with one message per lockstep step, stamped with it (``ack_topic``)."""
 
 _STAMPED_FIRST_FIELD = ('std_msgs/Header', 'builtin_interfaces/Time')
 
@@ -333,6 +340,8 @@ class BagRecorderNode(Node):
             self._topics.append(topic)
         self._ack_pub = (self.create_publisher(Header, self.config.ack_topic, QOS_PLAN)
                          if self.config.ack_topic else None)
+        self._step_ns = dict.fromkeys(STEP_STREAMS, -1)  # latest stamp written per stream
+        self._acked_ns = -1
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.25, self.config.flush_period_s / 2.0), self._on_tick,
                           clock=steady)
@@ -367,7 +376,7 @@ class BagRecorderNode(Node):
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=1.0)])
         overwrite = declare('overwrite', False, 'replace an existing output file')
         ack_topic = declare('ack_topic', '',
-                            "after each riser command: flush, then publish its stamp "
+                            'once every step stream has step t_k: flush, then publish t_k '
                             "(std_msgs/Header) on this topic ('' = none; a lockstep plant's "
                             'step_ack_topic waits for it)')
         use_sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -431,16 +440,25 @@ class BagRecorderNode(Node):
             else self._log_time_ns(None)
         self._writer.write(self._channel(topic), data, log_time,
                            stamp if stamp is not None else log_time)
+        self._acknowledge(topic.relative, stamp)
+
+    def _acknowledge(self, relative: str, stamp_ns: int | None) -> None:
+        """With ``ack_topic``: flush and publish the step every step stream has reached."""
+        if self._ack_pub is None or stamp_ns is None or relative not in self._step_ns:
+            return
+        self._step_ns[relative] = max(self._step_ns[relative], stamp_ns)
+        reached_ns = min(self._step_ns.values())
+        if reached_ns > self._acked_ns:
+            self._writer.flush()  # step k is in the file: the plant may go past it
+            self._acked_ns = reached_ns
+            self._ack_pub.publish(Header(stamp=ns_to_stamp(reached_ns)))
 
     def _on_message(self, topic: _Topic, data: bytes) -> None:
         stamp = leading_stamp_ns(data) if topic.stamped else None
         log_time = self._log_time_ns(stamp)
         self._writer.write(self._channel(topic), data, log_time,
                            stamp if stamp is not None else log_time)
-        if self._ack_pub is not None and topic.relative == TOPIC_RISER_COMMAND and \
-                stamp is not None:
-            self._writer.flush()  # step k is in the file: the plant may go past it
-            self._ack_pub.publish(Header(stamp=ns_to_stamp(stamp)))
+        self._acknowledge(topic.relative, stamp)
         if self._watch is None:
             return
         if topic.relative == TOPIC_TRUTH:
@@ -544,8 +562,11 @@ def _drain(node: BagRecorderNode, executor: Executor, stop: StopSignals) -> None
 
 
 def recording_executor(node: BagRecorderNode) -> Executor:
-    """The recorder's executor: ``EventsExecutor`` when it acknowledges (see the module
-    docstring), else the ``SingleThreadedExecutor``."""
+    """Return the recorder's executor.
+
+    ``EventsExecutor`` when it acknowledges steps (see the module docstring), else the
+    ``SingleThreadedExecutor``.
+    """
     if node.config.ack_topic:
         try:
             from rclpy.experimental import EventsExecutor

@@ -461,7 +461,7 @@ class SitlSupervisor:
         return None
 
     def make_executor(self, context: Context) -> Executor:
-        """The supervisor's executor (its own node only: the nodes are processes)."""
+        """Return the supervisor's executor (its own node only: the nodes are processes)."""
         return SingleThreadedExecutor(context=context)
 
     def _start(self, name: str, cmd: list[str], env: Mapping[str, str], logs: Path

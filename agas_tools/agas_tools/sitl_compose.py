@@ -35,7 +35,6 @@ from typing import Any, Callable, Mapping
 from agas_tools.sitl import (
     RECORDER_CLOSE_TIMEOUT_S,
     RECORDER_MODULE,
-    RECORDER_NAME,
     SitlFailure,
     SitlSupervisor,
 )
@@ -60,7 +59,7 @@ GRAPH_LOG_NAME = 'graph'
 
 
 def make_executor(context: Context) -> Executor:
-    """The one executor of the composed graph: EventsExecutor if rclpy has it."""
+    """Return the one executor of the composed graph: EventsExecutor if rclpy has it."""
     try:
         from rclpy.experimental import EventsExecutor
     except ImportError:  # an rclpy without it
@@ -161,7 +160,7 @@ class ComposedSupervisor(SitlSupervisor):
     # -------------------------------------------------------------- hooks of run()
 
     def init_arguments(self, logs: Path) -> list[str]:
-        """The context's arguments: the nodes' log lines to ``logs/graph.log`` only."""
+        """Return the context's arguments: the nodes' log lines to ``logs/graph_*.log``."""
         self._logs = logs
         logs.mkdir(parents=True, exist_ok=True)
         self._saved_log_dir = os.environ.get('ROS_LOG_DIR')

@@ -22,21 +22,25 @@ from agas_msgs.conventions import (
     TOPIC_FIX,
     TOPIC_HEADING,
     TOPIC_RISER_COMMAND,
+    TOPIC_STATUS,
     TOPIC_TRUTH,
 )
 from agas_tools import cli
+import pytest
 from support.bags import read_with_mcap, stamp_of
 from support.graph import SitlProcess
 
 MAX_LOSS_S = 1.0
 KILL_AFTER_BYTES = 1_000_000
 """SIGKILL the recorder once its bag has this much (near t = 115 s of the 194 s of seed 9)."""
-LOOP_TOPICS = (TOPIC_CLOCK, TOPIC_TRUTH, TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND)
+LOOP_TOPICS = (TOPIC_CLOCK, TOPIC_TRUTH, TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND,
+               TOPIC_STATUS)
 _STOPPED = re.compile(r'stopped at step (\d+) \(t ([\d.]+) s\)')
 
 
-def test_a_sigkilled_recorder_loses_at_most_one_second_of_sim_time(tmp_path: Path,
-                                                                    capsys) -> None:
+def test_a_sigkilled_recorder_loses_at_most_one_second_of_sim_time(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """SIGKILL the recorder near t = 115 s: every step stream recovered to 1 s before."""
     bag, repaired, run = tmp_path / 'drop.mcap', tmp_path / 'recovered.mcap', tmp_path / 'run'
     sitl = SitlProcess('--seed', '9', '--record', str(bag), '--run-dir', str(run),
                        cwd=tmp_path)
