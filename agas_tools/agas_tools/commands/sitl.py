@@ -1,4 +1,4 @@
-"""``agas sitl``: fly one drop through the ROS 2 node graph (one process per node)."""
+"""``agas sitl``: fly one drop through the ROS 2 node graph (one process per node, or one)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'sitl', help='fly one drop through the node graph (plant, sensors, planner, guidance)',
         description='Fly drop SEED through the ROS 2 node graph in lockstep sim time, one '
-                    'process per node on a private ROS domain, and report where it landed. '
+                    'process per node (or all in this one: --compose) on a private ROS domain, '
+                    'and report where it landed. '
                     'The node graph lands where `agas_guidance.batch.fly` lands the same '
                     'seed. Exit code 0 at touchdown, 1 if a node dies or the graph stalls.')
     parser.add_argument('--seed', type=int, required=True, help='drop seed (>= 0)')
