@@ -12,7 +12,9 @@ prints the medians of:
 * start-up: the supervisor's start to the first step (node start-up, planning, discovery);
 * drop: the first step to touchdown (the lockstep itself);
 * outside: whole minus the supervisor's start-to-touchdown (imports before the supervisor
-  starts, shutdown after touchdown).
+  starts, shutdown after touchdown);
+* CPU: user + system CPU time of the command and every process it started (on a loaded
+  machine a better guide than wall time to what the command costs).
 
 The figures depend on the load of the machine: run it on a quiet one, and say how loaded it
 was. Run:
@@ -26,6 +28,7 @@ import argparse
 import json
 import os
 from pathlib import Path
+import resource
 import shutil
 import statistics
 import subprocess
@@ -51,15 +54,18 @@ def run_once(seed: int, extra: tuple[str, ...], work: Path, record: bool, index:
     args = [*agas_command(), 'sitl', '--seed', str(seed), '--json', str(result_file), *extra]
     if record:
         args += ['--record', str(work / f'drop-{seed}-{index}.mcap'), '--overwrite']
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start_s = time.perf_counter()
     done = subprocess.run(args, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           text=True, check=False)
     whole_s = time.perf_counter() - start_s
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if done.returncode != 0:
         raise SystemExit(f'seed {seed} {extra}: agas sitl failed ({done.returncode}):\n'
                          f'{done.stderr}')
     result = json.loads(result_file.read_text())
-    return {'whole_s': whole_s, 'startup_s': result['startup_wall_s'],
+    return {'whole_s': whole_s, 'cpu_s': cpu_s, 'startup_s': result['startup_wall_s'],
             'drop_s': result['drop_wall_s'], 'supervisor_s': result['wall_s'],
             'flight_s': result['flight_time_s'], 'steps': result['steps'],
             'landing': (result['landing_east_m'], result['landing_north_m'],
@@ -77,7 +83,7 @@ def main() -> None:
     print(f'load average before: {" ".join(f"{x:.2f}" for x in os.getloadavg())} '
           f'({os.cpu_count()} cores)')
     print(f'{"seed":>4} {"mode":>9} | {"whole":>6} {"RTF":>6} | {"start-up":>8} '
-          f'{"drop":>6} {"drop RTF":>8} {"ms/step":>7} | {"outside":>7} | landing')
+          f'{"drop":>6} {"drop RTF":>8} {"ms/step":>7} | {"outside":>7} | {"CPU":>6} | landing')
     verdicts = []
     with tempfile.TemporaryDirectory(prefix='agas-bench-sitl-') as tmp:
         for seed in args.seeds:
@@ -85,7 +91,7 @@ def main() -> None:
                 runs = [run_once(seed, extra, Path(tmp), args.record, i)
                         for i in range(args.repeat)]
                 med = {key: statistics.median(r[key] for r in runs)
-                       for key in ('whole_s', 'startup_s', 'drop_s', 'supervisor_s')}
+                       for key in ('whole_s', 'cpu_s', 'startup_s', 'drop_s', 'supervisor_s')}
                 flight_s, steps = runs[0]['flight_s'], runs[0]['steps']
                 landings = {r['landing'] for r in runs}
                 whole_rtf, drop_rtf = flight_s / med['whole_s'], flight_s / med['drop_s']
@@ -93,7 +99,7 @@ def main() -> None:
                 print(f'{seed:>4} {mode:>9} | {med["whole_s"]:5.2f}s {whole_rtf:5.1f}x | '
                       f'{med["startup_s"]:7.2f}s {med["drop_s"]:5.2f}s {drop_rtf:7.0f}x '
                       f'{1e3 * med["drop_s"] / steps:7.2f} | '
-                      f'{med["whole_s"] - med["supervisor_s"]:6.2f}s | '
+                      f'{med["whole_s"] - med["supervisor_s"]:6.2f}s | {med["cpu_s"]:5.2f}s | '
                       f'{east:+.2f} E {north:+.2f} N, {inputs} inputs'
                       f'{"" if len(landings) == 1 else " (RUNS DIFFER)"}')
                 verdicts.append((seed, mode, whole_rtf, drop_rtf))
@@ -101,7 +107,7 @@ def main() -> None:
     print(f'columns: medians of {args.repeat} runs; whole = the `agas sitl` process, start to '
           'exit; RTF = flight time / whole; start-up = supervisor start to the first step; '
           'drop = first step to touchdown; outside = whole minus supervisor start to '
-          'touchdown (imports, shutdown).')
+          'touchdown (imports, shutdown); CPU = user + system time of all its processes.')
     for seed, mode, whole_rtf, drop_rtf in verdicts:
         print(f'goal seed {seed} {mode}: whole >= {WHOLE_GOAL_RTF:g}x -> {whole_rtf:.1f}x '
               f'{"met" if whole_rtf >= WHOLE_GOAL_RTF else "NOT met"}; drop >= '
