@@ -28,6 +28,20 @@ still heard). The offered profiles of the publishers go into the bag's channel m
 Durability: the file is flushed at least every ``flush_period_s`` (wall time), so a
 SIGKILL loses at most that much; SIGINT/SIGTERM or ``stop_when_landed`` close the file
 with its summary and index.
+
+Keeping up (``ack_topic``, set by ``agas sitl --record``): once every stream of a lockstep
+step (:data:`STEP_STREAMS`: clock, truth, fix, heading, riser command, guidance status)
+has a message stamped ``t_k`` or later in the bag, the recorder flushes the file and
+publishes ``t_k`` (``std_msgs/Header``) on ``ack_topic``; the plant (its
+``step_ack_topic``) does not integrate past a step the recorder has not acknowledged, so
+at ``--rate 0`` the graph goes at the recorder's pace instead of leaving it behind, and a
+SIGKILL loses at most the last step of sim time. (A minimum over the streams, not the
+arrival of one message: DDS does not order the messages of different writers, and a
+reliable message repaired after a loss arrives late.) The recorder then spins rclpy's
+``EventsExecutor``, which runs callbacks in the order the messages arrived, so the other
+streams (diagnostics, visualization) are written as they come, too
+(``SingleThreadedExecutor`` takes one message per topic per turn: a topic with several
+messages per step, such as ``/diagnostics``, falls behind).
 """
 
 from __future__ import annotations
@@ -42,10 +56,11 @@ import sys
 import time
 from typing import Any, Callable
 
-from agas_msgs.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_STATUS
+from agas_msgs.conventions import NAMESPACE, QOS_PLAN, qualified, RECORDED_TOPICS, TOPIC_CLOCK
+from agas_msgs.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_msgs.conventions import TOPIC_TRUTH, TOPIC_VIS_MARKERS
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import STOP_POLL_S, StopSignals
+from agas_msgs.node_support import ns_to_stamp, STOP_POLL_S, StopSignals
 from agas_tools.bag_writer import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
 from agas_tools.bag_writer import json_default, qos_to_dict
 from agas_tools.visualization import LANDING_MARKER_NS
@@ -54,7 +69,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -65,6 +80,7 @@ from rclpy.qos import (
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 RECORD_DEPTH = 1000
@@ -85,6 +101,10 @@ VIEW_GRACE_S = 10.0
 """With stop_when_landed: longest wall time to wait after touchdown for the landing marker
 of the visualization node (when one is in the graph), s."""
 
+STEP_STREAMS = (TOPIC_CLOCK, TOPIC_TRUTH, TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND,
+                TOPIC_STATUS)
+"""The streams with one message per lockstep step, stamped with it (``ack_topic``)."""
+
 _STAMPED_FIRST_FIELD = ('std_msgs/Header', 'builtin_interfaces/Time')
 
 
@@ -103,6 +123,7 @@ class RecorderConfig:
     use_sim_time: bool
     flush_period_s: float
     overwrite: bool
+    ack_topic: str = ''
 
 
 def default_output(now: datetime | None = None) -> Path:
@@ -317,6 +338,10 @@ class BagRecorderNode(Node):
                            starts_with_stamp(cls))
             self._subscribe(topic)
             self._topics.append(topic)
+        self._ack_pub = (self.create_publisher(Header, self.config.ack_topic, QOS_PLAN)
+                         if self.config.ack_topic else None)
+        self._step_ns = dict.fromkeys(STEP_STREAMS, -1)  # latest stamp written per stream
+        self._acked_ns = -1
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.25, self.config.flush_period_s / 2.0), self._on_tick,
                           clock=steady)
@@ -350,12 +375,17 @@ class BagRecorderNode(Node):
             'longest time a message stays in memory before reaching the file, s',
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=1.0)])
         overwrite = declare('overwrite', False, 'replace an existing output file')
+        ack_topic = declare('ack_topic', '',
+                            'once every step stream has step t_k: flush, then publish t_k '
+                            "(std_msgs/Header) on this topic ('' = none; a lockstep plant's "
+                            'step_ack_topic waits for it)')
         use_sim_time = bool(self.get_parameter('use_sim_time').value)
         if not str(namespace).startswith('/'):
             raise RecorderError(f"parameter 'namespace' must be absolute, got {namespace!r}")
         return RecorderConfig(Path(output) if output else default_output(), str(namespace),
                               parse_run_metadata_json(str(metadata)), bool(stop_when_landed),
-                              use_sim_time, float(flush_period_s), bool(overwrite))
+                              use_sim_time, float(flush_period_s), bool(overwrite),
+                              str(ack_topic))
 
     # -- subscriptions -----------------------------------------------------------------
     def _subscribe(self, topic: _Topic) -> None:
@@ -410,12 +440,25 @@ class BagRecorderNode(Node):
             else self._log_time_ns(None)
         self._writer.write(self._channel(topic), data, log_time,
                            stamp if stamp is not None else log_time)
+        self._acknowledge(topic.relative, stamp)
+
+    def _acknowledge(self, relative: str, stamp_ns: int | None) -> None:
+        """With ``ack_topic``: flush and publish the step every step stream has reached."""
+        if self._ack_pub is None or stamp_ns is None or relative not in self._step_ns:
+            return
+        self._step_ns[relative] = max(self._step_ns[relative], stamp_ns)
+        reached_ns = min(self._step_ns.values())
+        if reached_ns > self._acked_ns:
+            self._writer.flush()  # step k is in the file: the plant may go past it
+            self._acked_ns = reached_ns
+            self._ack_pub.publish(Header(stamp=ns_to_stamp(reached_ns)))
 
     def _on_message(self, topic: _Topic, data: bytes) -> None:
         stamp = leading_stamp_ns(data) if topic.stamped else None
         log_time = self._log_time_ns(stamp)
         self._writer.write(self._channel(topic), data, log_time,
                            stamp if stamp is not None else log_time)
+        self._acknowledge(topic.relative, stamp)
         if self._watch is None:
             return
         if topic.relative == TOPIC_TRUTH:
@@ -471,7 +514,8 @@ def yaml_string(text: str) -> str:
 
 def recorder_arguments(output: str | Path, *, namespace: str = NAMESPACE,
                        run: dict[str, Any] | None = None, stop_when_landed: bool = False,
-                       use_sim_time: bool = False, overwrite: bool = False) -> list[str]:
+                       use_sim_time: bool = False, overwrite: bool = False,
+                       ack_topic: str = '') -> list[str]:
     """Build the ``--ros-args`` of a recorder process (for launchers and tests).
 
     The ``metadata`` JSON is passed as a YAML string: unquoted, rcl would read a JSON
@@ -487,7 +531,8 @@ def recorder_arguments(output: str | Path, *, namespace: str = NAMESPACE,
             '-p', f'metadata:={yaml_string(metadata)}',
             '-p', f'stop_when_landed:={bool_text(stop_when_landed)}',
             '-p', f'use_sim_time:={bool_text(use_sim_time)}',
-            '-p', f'overwrite:={bool_text(overwrite)}']
+            '-p', f'overwrite:={bool_text(overwrite)}',
+            *(['-p', f'ack_topic:={yaml_string(ack_topic)}'] if ack_topic else [])]
 
 
 def main(args: list[str] | None = None) -> int:
@@ -501,7 +546,7 @@ def main(args: list[str] | None = None) -> int:
         return _record(stop)
 
 
-def _drain(node: BagRecorderNode, executor: SingleThreadedExecutor, stop: StopSignals) -> None:
+def _drain(node: BagRecorderNode, executor: Executor, stop: StopSignals) -> None:
     """Record what is still queued after the landing.
 
     Spins until DRAIN_QUIET_S pass without a message (at most DRAIN_MAX_S): a busy recorder
@@ -516,6 +561,22 @@ def _drain(node: BagRecorderNode, executor: SingleThreadedExecutor, stop: StopSi
             return
 
 
+def recording_executor(node: BagRecorderNode) -> Executor:
+    """Return the recorder's executor.
+
+    ``EventsExecutor`` when it acknowledges steps (see the module docstring), else the
+    ``SingleThreadedExecutor``.
+    """
+    if node.config.ack_topic:
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # an rclpy without it: the order is then per turn, not per message
+            pass
+        else:
+            return EventsExecutor(context=node.context)
+    return SingleThreadedExecutor(context=node.context)
+
+
 def _record(stop: StopSignals) -> int:
     try:
         node = BagRecorderNode()
@@ -523,7 +584,7 @@ def _record(stop: StopSignals) -> int:
         print(f'bag_recorder: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = recording_executor(node)
     executor.add_node(node)
     try:
         while not stop.requested and not node.finished.done() and rclpy.ok():

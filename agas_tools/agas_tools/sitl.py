@@ -71,7 +71,7 @@ from agas_tools.processes import (
 from geometry_msgs.msg import QuaternionStamped
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import NavSatFix
@@ -83,6 +83,10 @@ RECORDER_MODULE = 'agas_tools.recorder_node'
 STARTUP_TIMEOUT_S = 60.0
 """Longest wall time to the first step (processes, planning, discovery), at least the
 stall timeout: a loaded machine may take many seconds to start six Python processes."""
+RECORDER_ACK_TOPIC = 'recorder/recorded'
+"""With ``--record``: the recorder acknowledges each recorded step here and the plant does
+not integrate past a step it has not acknowledged (recorder ``ack_topic``, plant
+``step_ack_topic``), so a SIGKILLed recorder loses at most one step of sim time."""
 RECORDER_CLOSE_TIMEOUT_S = 15.0
 """Wall time the recorder gets after touchdown to write its last messages and close."""
 
@@ -143,6 +147,8 @@ class SitlOptions:
             its parameters; ``--config``, ``--law``, ``--law-param``, ``--enforce-budget``).
         foxglove_port: run a Foxglove WebSocket server on this port (None: none).
         gps_period_s, compass_period_s: sensor periods, s (default: the control period).
+        compose: every node in this one process, on one executor
+            (:mod:`agas_tools.sitl_compose`); False: one process per node.
     """
 
     seed: int
@@ -157,6 +163,7 @@ class SitlOptions:
     foxglove_port: int | None = None
     gps_period_s: float | None = None
     compass_period_s: float | None = None
+    compose: bool = False
 
 
 @dataclass
@@ -449,6 +456,14 @@ class SitlSupervisor:
 
     # -------------------------------------------------------------- processes
 
+    def init_arguments(self, logs: Path) -> list[str] | None:
+        """Arguments of this process's rclpy context (None: none)."""
+        return None
+
+    def make_executor(self, context: Context) -> Executor:
+        """Return the supervisor's executor (its own node only: the nodes are processes)."""
+        return SingleThreadedExecutor(context=context)
+
     def _start(self, name: str, cmd: list[str], env: Mapping[str, str], logs: Path
                ) -> ManagedProcess:
         log_path = logs / f'{name}.log'
@@ -510,12 +525,13 @@ class SitlSupervisor:
         context = Context()
         with ros_environ(env):  # for this process's own rclpy participant
             node: SupervisorNode | None = None
-            executor: SingleThreadedExecutor | None = None
+            executor: Executor | None = None
             try:
                 rclpy.init(context=context, domain_id=lease.domain_id,
-                           signal_handler_options=SignalHandlerOptions.NO)
+                           signal_handler_options=SignalHandlerOptions.NO,
+                           args=self.init_arguments(run.logs))
                 node = SupervisorNode(context)
-                executor = SingleThreadedExecutor(context=context)
+                executor = self.make_executor(context)
                 executor.add_node(node)
                 self._fly(run, env, node, executor, result)
                 result.ok = True
@@ -555,7 +571,8 @@ class SitlSupervisor:
                         'law_version': law_version(opts.config.law.law)}
             cmd = [sys.executable, '-m', RECORDER_MODULE,
                    *recorder_arguments(opts.record, run=metadata, stop_when_landed=True,
-                                       use_sim_time=True, overwrite=opts.overwrite),
+                                       use_sim_time=True, overwrite=opts.overwrite,
+                                       ack_topic=RECORDER_ACK_TOPIC),
                    '-r', f'__ns:={NAMESPACE}']
             self.recorder = self._start(RECORDER_NAME, cmd, env, run.logs)
             self._wait(lambda: node.node_present(RECORDER_NAME), executor, startup_s,
@@ -585,7 +602,9 @@ class SitlSupervisor:
         self.say(f'plan received: CARP ({carp[0]:.1f}, {carp[1]:.1f}) m, descent '
                  f'{node.plan.time_s[-1]:.0f} s planned')
         plant_params = write_plant_params(run, carp, opts.rate)
-        cmd = PLANT.command(plant_params, f'wait_for_subscribers:={barrier[PLANT.name]}')
+        cmd = PLANT.command(plant_params, f'wait_for_subscribers:={barrier[PLANT.name]}',
+                            *([f'step_ack_topic:={RECORDER_ACK_TOPIC}']
+                              if self.recorder is not None else []))
         self._start(PLANT.name, cmd, env, run.logs)
         plant_started_s = time.monotonic()
         next_progress_s = time.monotonic() + opts.progress_period_s
@@ -693,6 +712,9 @@ def run_sitl(options: SitlOptions, out: IO[str] = sys.stdout, err: IO[str] = sys
              ) -> int:
     """Run ``agas sitl``; return the exit code (0 at touchdown, 1 on a failure)."""
     supervisor = SitlSupervisor(options, out, err)
+    if options.compose:
+        from agas_tools.sitl_compose import ComposedSupervisor
+        supervisor = ComposedSupervisor(options, out, err)
     with supervisor.stop:
         result = supervisor.run()
     return EXIT_OK if result.ok else EXIT_FAILED

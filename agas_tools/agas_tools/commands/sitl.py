@@ -1,4 +1,4 @@
-"""``agas sitl``: fly one drop through the ROS 2 node graph (one process per node)."""
+"""``agas sitl``: fly one drop through the ROS 2 node graph (one process per node, or one)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         'sitl', help='fly one drop through the node graph (plant, sensors, planner, guidance)',
         description='Fly drop SEED through the ROS 2 node graph in lockstep sim time, one '
-                    'process per node on a private ROS domain, and report where it landed. '
+                    'process per node (or all in this one: --compose) on a private ROS domain, '
+                    'and report where it landed. '
                     'The node graph lands where `agas_guidance.batch.fly` lands the same '
                     'seed. Exit code 0 at touchdown, 1 if a node dies or the graph stalls.')
     parser.add_argument('--seed', type=int, required=True, help='drop seed (>= 0)')
@@ -36,6 +37,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--compass-period', type=float, default=None, metavar='S',
                         dest='compass_period_s', help='time between compass samples, s; '
                         'each fix uses the latest (default 1)')
+    parser.add_argument('--compose', action='store_true',
+                        help='run every node in this one process on one executor, as a ROS 2 '
+                             'component container does (faster start-up and drop); default: '
+                             'one process per node')
     parser.add_argument('--run-dir', type=Path, metavar='DIR',
                         help='directory for the soundings, params files and node logs '
                              '(default: a new temporary directory)')
@@ -93,4 +98,5 @@ def run(args: argparse.Namespace) -> int:
                                 overwrite=args.overwrite, json_path=args.json_path,
                                 rate=args.rate, timeout_s=args.timeout_s, config=study,
                                 foxglove_port=foxglove_port, gps_period_s=args.gps_period_s,
-                                compass_period_s=args.compass_period_s))
+                                compass_period_s=args.compass_period_s,
+                                compose=args.compose))
