@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>agas_msgs</depend>
+  <exec_depend>agas_common</exec_depend>
   <depend>rclpy</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>

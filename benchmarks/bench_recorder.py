@@ -17,7 +17,7 @@ import sys
 import tempfile
 import time
 
-from agas_msgs.conventions import qualified
+from agas_common.conventions import qualified
 from agas_tools.bag_reader import read_messages
 from agas_tools.commands.bag import recover
 from agas_tools.processes import acquire_domain_id, isolated_ros_env, ManagedProcess

@@ -5,7 +5,7 @@
 #   2. pinned ROS 2 Jazzy wheels + build tools + Python dependencies
 #   3. repair of the wheels' manylinux build prefix (/opt/python/cp311-cp311) in
 #      their CMake configs and ament index (see ../shared/ROS_WHEELS.md)
-#   4. colcon build of ros2_ws (agas_msgs + the ament_python packages)
+#   4. colcon build of ros2_ws (agas_msgs interfaces + the ament_python packages)
 #   5. pip install -e examples/agas_example_law (a guidance law registered by entry point)
 #   6. the `agas` command in .venv/bin
 #   7. Foxglove's own readers for the bag and live-view checks (tests/foxglove): node and
@@ -73,12 +73,12 @@ if [ ! -f "$STAMPS/fixpaths" ]; then
 fi
 
 # --- 4. colcon build ---------------------------------------------------------------------
-src_hash=$(cd "$ROOT" && find agas_msgs agas_guidance agas_sim_plant agas_sensors agas_tools \
-             \( -name package.xml -o -name CMakeLists.txt -o -name '*.msg' -o -path '*/python/*' -o -name setup.py \
+src_hash=$(cd "$ROOT" && find agas_msgs agas_common agas_guidance agas_sim_plant agas_sensors agas_tools \
+             \( -name package.xml -o -name CMakeLists.txt -o -name '*.msg' -o -name setup.py \
                 -o -name setup.cfg -o -path '*/config/*' -o -path '*/resource/*' \) -type f \
              | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMPS/colcon" 2>/dev/null)" != "$src_hash" ] || [ ! -f "$WS/install/local_setup.bash" ]; then
-  say "colcon build of ros2_ws (agas_msgs, agas_sim_plant, agas_sensors, agas_guidance, agas_tools)"
+  say "colcon build of ros2_ws (agas_msgs, agas_common, agas_sim_plant, agas_sensors, agas_guidance, agas_tools)"
   (
     cd "$WS"
     export VIRTUAL_ENV="$VENV" PATH="$VENV/bin:$PATH"

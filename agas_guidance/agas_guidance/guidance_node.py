@@ -64,6 +64,28 @@ import math
 from pathlib import Path
 from typing import Any
 
+from agas_common.conventions import (
+    QOS_COMMAND,
+    QOS_LOCKSTEP,
+    QOS_PLAN,
+    QOS_SENSOR,
+    TOPIC_FIX,
+    TOPIC_HEADING,
+    TOPIC_PLAN,
+    TOPIC_RISER_COMMAND,
+    TOPIC_STATUS,
+)
+from agas_common.health import age_s, Health
+from agas_common.node_support import (
+    ConfigError,
+    declare,
+    NodeDiagnostics,
+    NS_PER_S,
+    ns_to_stamp,
+    run_node,
+    stamp_to_ns,
+    SubscriberGate,
+)
 from agas_guidance.controller import GuidanceController
 from agas_guidance.data_checks import (
     check_plan_target,
@@ -85,6 +107,7 @@ from agas_guidance.guidance_law import (
     GuidanceMode,
     GuidanceParams,
 )
+from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_guidance.health import guidance_health
 from agas_guidance.laws import format_law_params, get_law, law_version, LawError
 from agas_guidance.laws import parse_law_param_texts
@@ -96,32 +119,9 @@ from agas_guidance.persistence import (
     state_from_checkpoint,
 )
 from agas_guidance.plan_messages import PlanRecord
-from agas_msgs.conventions import (
-    QOS_COMMAND,
-    QOS_LOCKSTEP,
-    QOS_PLAN,
-    QOS_SENSOR,
-    TOPIC_FIX,
-    TOPIC_HEADING,
-    TOPIC_PLAN,
-    TOPIC_RISER_COMMAND,
-    TOPIC_STATUS,
-)
-from agas_msgs.health import age_s, Health
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
-from agas_msgs.node_support import (
-    ConfigError,
-    declare,
-    NodeDiagnostics,
-    NS_PER_S,
-    ns_to_stamp,
-    run_node,
-    stamp_to_ns,
-    SubscriberGate,
-)
-from agas_sensors.emulation import quaternion_to_heading_deg
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Quaternion, QuaternionStamped, TwistWithCovarianceStamped
+from geometry_msgs.msg import QuaternionStamped, TwistWithCovarianceStamped
 import numpy as np
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
@@ -138,8 +138,6 @@ DEFAULT_HEADING_TOPICS = {
     'compass_hdg': '/mavros/global_position/compass_hdg',
 }
 """Heading topic of each source when ``heading_topic`` is '' (the drivers' usual names)."""
-HEADING_MESSAGES = {'quaternion': QuaternionStamped, 'imu': Imu, 'compass_hdg': Float64}
-"""Message type of each ``heading_source``."""
 
 ARM_AT_START_CHOICES = ('lockstep', 'always', 'never')
 """``arm_at_start``: arm at start in lockstep only (the simulation), always, or never."""
@@ -152,9 +150,6 @@ MAX_STALE_CHECK_PERIOD_S = 0.5
 
 CLOCK_JUMP_BACK_S = 1.0
 """A receive clock that goes back by more than this resets the fix and heading checks, s."""
-
-QUATERNION_NORM_TOLERANCE = 0.1
-"""A heading quaternion whose norm is not within 1 +- this is not an orientation."""
 
 
 @dataclass(frozen=True)
@@ -417,31 +412,6 @@ def _check_checkpoint_file(path: str) -> None:
         raise ConfigError(f'checkpoint_file: {error}') from None
     except OSError as error:
         raise ConfigError(f'checkpoint_file: cannot read {path!r}: {error.strerror}') from None
-
-
-def quaternion_heading_deg(q: Quaternion) -> float:
-    """Return the compass heading (deg) of an ENU orientation, NaN if it is not one."""
-    xyzw = (q.x, q.y, q.z, q.w)
-    if not all(math.isfinite(v) for v in xyzw):
-        return math.nan
-    if abs(math.sqrt(sum(v * v for v in xyzw)) - 1.0) > QUATERNION_NORM_TOLERANCE:
-        return math.nan
-    return float(quaternion_to_heading_deg(list(xyzw)))
-
-
-def heading_deg_of(msg: QuaternionStamped | Imu | Float64) -> float:
-    """Return the compass heading (deg clockwise from north) of a heading message, NaN if none.
-
-    One of the :data:`HEADING_MESSAGES` forms: an ENU orientation (``QuaternionStamped``,
-    or an ``Imu`` whose ``orientation_covariance[0]`` is not -1, "no estimate"), or a
-    MAVROS-style ``Float64`` heading in degrees.
-    """
-    if isinstance(msg, QuaternionStamped):
-        return quaternion_heading_deg(msg.quaternion)
-    if isinstance(msg, Imu):
-        provided = msg.orientation_covariance[0] != -1.0
-        return quaternion_heading_deg(msg.orientation) if provided else math.nan
-    return float(msg.data)
 
 
 class GuidanceControllerNode(Node):

@@ -1,7 +1,7 @@
 """Health of the guidance as a ROS 2 diagnostic status (no rclpy).
 
 :func:`guidance_health` maps what the guidance last decided (its ``GuidanceStatus``
-fields) and the age of its inputs to a :class:`agas_msgs.health.Health`, which the
+fields) and the age of its inputs to a :class:`agas_common.health.Health`, which the
 guidance node publishes on ``/diagnostics`` about once a second. Levels:
 
 * ``STALE``: no fix received yet, or none for longer than the fix timeout;
@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import math
 
+from agas_common.health import Health, Level, values_of
 from agas_guidance.data_checks import Fault
 from agas_guidance.guidance_law import GuidanceMode
-from agas_msgs.health import Health, Level, values_of
 
 WARNING_FAULTS = Fault.NO_PLAN | Fault.FIX_JUMP | Fault.STAMP_ORDER
 """Faults that degrade but do not stop the guidance (one fix refused, no plan yet)."""

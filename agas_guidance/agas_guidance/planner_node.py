@@ -3,7 +3,7 @@
 A thin wrapper around :func:`agas_guidance.planner.make_plan`: the uncontrolled canopy
 flown through the forecast wind (``forecast_wind_file``) from ``release_altitude_m``,
 placed to end on the target. The plan is published once on ``guidance/plan`` with the
-transient-local QoS of ``agas_msgs.conventions.QOS_PLAN``, so a guidance node that
+transient-local QoS of ``agas_common.conventions.QOS_PLAN``, so a guidance node that
 starts (or restarts) later still receives it; the node stays up to serve late joiners.
 
 Alternatively ``plan_file`` publishes a plan read from a JSON / YAML file (the keys of
@@ -20,13 +20,13 @@ from pathlib import Path
 import time
 from typing import Callable
 
+from agas_common.conventions import QOS_PLAN, TOPIC_PLAN
+from agas_common.dataclass_params import declare_dataclass
+from agas_common.node_support import ConfigError, declare, run_node
 from agas_guidance.descent import Descent, load_descent_file
 from agas_guidance.plan_messages import PlanRecord, read_plan_file, write_plan_file
 from agas_guidance.planner import make_staged_plans
-from agas_msgs.conventions import QOS_PLAN, TOPIC_PLAN
-from agas_msgs.dataclass_params import declare_dataclass
 from agas_msgs.msg import PlannedTrajectory
-from agas_msgs.node_support import ConfigError, declare, run_node
 from agas_sensors.geodesy import GeoOrigin
 from agas_sensors.origin_parameters import declare_origin, origin_from_parameters
 from agas_sim_plant.canopy import CanopyParams, load_canopy

@@ -31,10 +31,7 @@ import json
 from pathlib import Path
 from typing import Any, Mapping
 
-from agas_guidance.guidance_law import GuidanceParams
-from agas_guidance.model_params import ModelParams
-from agas_guidance.scenario import ScenarioConfig
-from agas_msgs.dataclass_params import (
+from agas_common.dataclass_params import (
     field_infos,
     FieldInfo,
     from_mapping,
@@ -42,6 +39,9 @@ from agas_msgs.dataclass_params import (
     parse_value,
     to_mapping,
 )
+from agas_guidance.guidance_law import GuidanceParams
+from agas_guidance.model_params import ModelParams
+from agas_guidance.scenario import ScenarioConfig
 from agas_sensors.compass import CompassParams
 from agas_sensors.gps import GpsSaOffParams, GpsSaOnParams
 from agas_sim_plant.actuators import ActuatorParams

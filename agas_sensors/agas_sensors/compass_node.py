@@ -17,10 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from agas_msgs.conventions import TOPIC_HEADING
-from agas_msgs.dataclass_params import declare_dataclass
+from agas_common.conventions import TOPIC_HEADING
+from agas_common.dataclass_params import declare_dataclass
+from agas_common.node_support import declare, run_node
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import declare, run_node
 from agas_sensors.compass import CompassParams
 from agas_sensors.emulation import CompassEmulator, heading_to_quaternion_xyzw
 from agas_sensors.lockstep_sensor import LockstepSensorNode

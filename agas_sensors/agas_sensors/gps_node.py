@@ -19,10 +19,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from agas_msgs.conventions import TOPIC_FIX
-from agas_msgs.dataclass_params import declare_dataclass
+from agas_common.conventions import TOPIC_FIX
+from agas_common.dataclass_params import declare_dataclass
+from agas_common.node_support import ConfigError, declare, run_node
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import ConfigError, declare, run_node
 from agas_sensors.emulation import GpsEmulator
 from agas_sensors.geodesy import GeoOrigin
 from agas_sensors.gps import GpsSaOffParams, GpsSaOnParams

@@ -1,12 +1,12 @@
 """LockstepSensorNode: the lockstep contract shared by the sensor emulator nodes.
 
 On each truth message (``agas_msgs/PlantState``) of step ``k`` that is not landed, and
-once the :class:`~agas_msgs.node_support.SubscriberGate` of the output topic is open, a
+once the :class:`~agas_common.node_support.SubscriberGate` of the output topic is open, a
 sensor node publishes one message for step ``k``. The message of the latest step is
 cached, so the same step received twice (a re-sent truth) publishes the same message.
 Before the gate opens truth is ignored: the plant re-sends the step.
 
-Health (``/diagnostics``, :class:`~agas_msgs.node_support.NodeDiagnostics`): STALE before
+Health (``/diagnostics``, :class:`~agas_common.node_support.NodeDiagnostics`): STALE before
 the first truth or when the last one is older than :data:`STALE_AFTER_S` of the node's
 clock, ERROR once the step is past the pre-drawn noise samples (the node then publishes
 no usable measurement), OK otherwise.
@@ -17,10 +17,10 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import Generic, TypeVar
 
-from agas_msgs.conventions import QOS_LOCKSTEP, TOPIC_TRUTH
-from agas_msgs.health import age_s, Health, Level, values_of
+from agas_common.conventions import QOS_LOCKSTEP, TOPIC_TRUTH
+from agas_common.health import age_s, Health, Level, values_of
+from agas_common.node_support import NodeDiagnostics, NS_PER_S, stamp_to_ns, SubscriberGate
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import NodeDiagnostics, NS_PER_S, stamp_to_ns, SubscriberGate
 from rclpy.node import Node
 
 MsgT = TypeVar('MsgT')

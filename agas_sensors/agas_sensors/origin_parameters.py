@@ -8,7 +8,7 @@ of :class:`agas_sensors.geodesy.GeoOrigin`, and turns them into a validated orig
 
 from __future__ import annotations
 
-from agas_msgs.node_support import ConfigError, declare
+from agas_common.node_support import ConfigError, declare
 from agas_sensors.geodesy import GeoOrigin, MAX_ORIGIN_ALT_M, MIN_ORIGIN_ALT_M
 from rclpy.node import Node
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import math
 import time
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     QOS_CLOCK,
     QOS_COMMAND,
     QOS_LOCKSTEP,
@@ -34,11 +34,9 @@ from agas_msgs.conventions import (
     TOPIC_RISER_COMMAND,
     TOPIC_TRUTH,
 )
-from agas_msgs.dataclass_params import declare_dataclass
-from agas_msgs.health import Health, Level, values_of
-from agas_msgs.msg import PlantState as PlantStateMsg
-from agas_msgs.msg import RiserCommand
-from agas_msgs.node_support import (
+from agas_common.dataclass_params import declare_dataclass
+from agas_common.health import Health, Level, values_of
+from agas_common.node_support import (
     ConfigError,
     declare,
     NodeDiagnostics,
@@ -47,6 +45,8 @@ from agas_msgs.node_support import (
     stamp_to_ns,
     SubscriberGate,
 )
+from agas_msgs.msg import PlantState as PlantStateMsg
+from agas_msgs.msg import RiserCommand
 from agas_sim_plant.actuators import ActuatorParams
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import get_canopy

@@ -29,7 +29,7 @@ import struct
 from typing import Any, BinaryIO
 import zlib
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     GRAPH_TOPICS,
     NAMESPACE,
     qualified,

@@ -36,15 +36,15 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping
 
+from agas_common.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND
+from agas_common.conventions import TOPIC_STATUS
+from agas_common.node_support import StopSignals
 from agas_guidance.data_checks import DataCheckParams, FaultLog
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.guidance_node import GuidanceNodeConfig
 from agas_guidance.persistence import load_checkpoint, plan_digest
 from agas_guidance.plan_messages import read_plan_file
-from agas_msgs.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND
-from agas_msgs.conventions import TOPIC_STATUS
 from agas_msgs.msg import GuidanceStatus, RiserCommand
-from agas_msgs.node_support import StopSignals
 from agas_tools.processes import describe_exit, ManagedProcess, stop_all
 import rclpy
 from rclpy.context import Context

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import threading
 from typing import Any
 
-from agas_msgs.conventions import TOPIC_CLOCK
-from agas_msgs.node_support import ConfigError, declare, run_node
+from agas_common.conventions import TOPIC_CLOCK
+from agas_common.node_support import ConfigError, declare, run_node
 from agas_tools.bag_writer import (
     message_definition,
     MESSAGE_ENCODING,

@@ -1,7 +1,7 @@
 """The Foxglove layout of a drop (``tools/foxglove/agas_layout.json``), built from the topics.
 
 Built with the ``foxglove-sdk`` package's layout classes (``foxglove.layouts``) from the
-topic names of ``agas_msgs.conventions``, so the panels name the topics the graph
+topic names of ``agas_common.conventions``, so the panels name the topics the graph
 publishes. ``python -m agas_tools.foxglove_layout`` rewrites the shipped file; a test
 keeps it equal to what this module builds.
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     FRAME_MAP,
     NAMESPACE,
     qualified,

@@ -1,6 +1,6 @@
 """BagRecorderNode: record every stream of the AGAS graph into one rosbag2-compatible MCAP.
 
-Subscribes to every topic of ``agas_msgs.conventions.RECORDED_TOPICS`` (the loop's streams
+Subscribes to every topic of ``agas_common.conventions.RECORDED_TOPICS`` (the loop's streams
 and the view's: diagnostics, visualization) under the ``namespace`` parameter (``/clock``
 and ``/diagnostics`` are absolute) with raw (serialized) subscriptions, so a message is
 written as the CDR bytes it arrived in, without a deserialize/serialize round
@@ -42,10 +42,10 @@ import sys
 import time
 from typing import Any, Callable
 
-from agas_msgs.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_STATUS
-from agas_msgs.conventions import TOPIC_TRUTH, TOPIC_VIS_MARKERS
+from agas_common.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC_CLOCK
+from agas_common.conventions import TOPIC_STATUS, TOPIC_TRUTH, TOPIC_VIS_MARKERS
+from agas_common.node_support import STOP_POLL_S, StopSignals
 from agas_msgs.msg import PlantState
-from agas_msgs.node_support import STOP_POLL_S, StopSignals
 from agas_tools.bag_writer import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
 from agas_tools.bag_writer import json_default, qos_to_dict
 from agas_tools.visualization import LANDING_MARKER_NS

@@ -65,9 +65,7 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping, Sequence
 
-from agas_guidance.guidance_law import RISER_NAMES
-from agas_guidance.guidance_node import heading_deg_of, HEADING_MESSAGES
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     listening_qos,
     NAMESPACE,
     QOS_CLOCK,
@@ -82,9 +80,11 @@ from agas_msgs.conventions import (
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
 )
+from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
+from agas_common.node_support import StopSignals
+from agas_guidance.guidance_law import RISER_NAMES
+from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
-from agas_msgs.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
-from agas_msgs.node_support import StopSignals
 from agas_tools.bag_reader import (
     BagReadError,
     DAMAGE_ERRORS,

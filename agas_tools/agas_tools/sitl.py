@@ -34,13 +34,7 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping
 
-from agas_guidance.batch import sensor_periods, sensor_sample_counts
-from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
-from agas_guidance.laws import format_law_params, law_version
-from agas_guidance.model_params import ModelParams
-from agas_guidance.scenario import draw_scenario, DropScenario
-from agas_guidance.study_config import StudyConfig
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     listening_qos,
     NAMESPACE,
     QOS_COMMAND,
@@ -53,9 +47,15 @@ from agas_msgs.conventions import (
     TOPIC_STATUS,
     TOPIC_TRUTH,
 )
-from agas_msgs.dataclass_params import to_mapping
+from agas_common.dataclass_params import to_mapping
+from agas_common.node_support import stamp_to_ns, StopSignals
+from agas_guidance.batch import sensor_periods, sensor_sample_counts
+from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
+from agas_guidance.laws import format_law_params, law_version
+from agas_guidance.model_params import ModelParams
+from agas_guidance.scenario import draw_scenario, DropScenario
+from agas_guidance.study_config import StudyConfig
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCommand
-from agas_msgs.node_support import stamp_to_ns, StopSignals
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
 from agas_tools.dds_profile import with_fastdds_profile

@@ -2,7 +2,7 @@
 
 Subscribes to the plan, the GPS fix, the guidance status and, when there is one (the
 simulation), the truth; publishes in the frame ``map`` (the plan's ENU frame,
-``agas_msgs.conventions.FRAME_MAP``), geometry from :mod:`agas_tools.visualization`:
+``agas_common.conventions.FRAME_MAP``), geometry from :mod:`agas_tools.visualization`:
 
 =============================  =====================================  ======================
 topic (relative)               type                                   published
@@ -32,8 +32,7 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
-from agas_guidance.guidance_law import GuidanceParams
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     FRAME_MAP,
     listening_qos,
     QOS_COMMAND,
@@ -50,8 +49,9 @@ from agas_msgs.conventions import (
     TOPIC_VIS_TRACK,
     TOPIC_VIS_TRUTH_TRACK,
 )
+from agas_common.node_support import declare, run_node, stamp_to_ns
+from agas_guidance.guidance_law import GuidanceParams
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState
-from agas_msgs.node_support import declare, run_node, stamp_to_ns
 from agas_sensors.geodesy import GeoOrigin
 from agas_tools.visualization import drop_markers, MarkerSpec, plan_path_enu_m
 from builtin_interfaces.msg import Time

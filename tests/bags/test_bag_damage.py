@@ -8,7 +8,7 @@ import struct
 import subprocess
 import sys
 
-from agas_msgs.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
+from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
 from agas_tools.bag_reader import read_messages, RecordStream
 from agas_tools.bag_writer import BagWriter
 from mcap.data_stream import ReadDataStream

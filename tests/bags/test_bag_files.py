@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from agas_msgs.conventions import GRAPH_TOPICS, QOS_COMMAND, QOS_PLAN, qualified, TOPIC_PLAN
+from agas_common.conventions import GRAPH_TOPICS, QOS_COMMAND, QOS_PLAN, qualified, TOPIC_PLAN
 from agas_tools import cli
 from agas_tools.bag_reader import has_summary, read_messages, scan
 from agas_tools.bag_writer import (

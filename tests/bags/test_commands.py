@@ -8,7 +8,7 @@ import re
 import subprocess
 import sys
 
-from agas_msgs.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN, TOPIC_TRUTH
+from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN, TOPIC_TRUTH
 from agas_tools import __version__, cli
 from agas_tools.bag_writer import BagWriter
 from agas_tools.plots import PLOTS

@@ -11,7 +11,7 @@ from pathlib import Path
 import signal
 import time
 
-from agas_msgs.conventions import qualified
+from agas_common.conventions import qualified
 from agas_tools import cli
 from agas_tools.bag_reader import has_summary, scan
 from mcap.exceptions import McapError

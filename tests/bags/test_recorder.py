@@ -12,7 +12,7 @@ from collections import Counter
 import json
 from typing import Any
 
-from agas_msgs.conventions import GRAPH_TOPICS, qualified, TOPIC_CLOCK, TOPIC_PLAN
+from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_CLOCK, TOPIC_PLAN
 from agas_tools import __version__
 from agas_tools.bag_reader import has_summary
 from mcap.reader import make_reader

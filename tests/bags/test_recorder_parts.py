@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from agas_msgs.conventions import GRAPH_TOPICS, QOS_LOCKSTEP, QOS_PLAN, QOS_SENSOR
+from agas_common.conventions import GRAPH_TOPICS, QOS_LOCKSTEP, QOS_PLAN, QOS_SENSOR
 from agas_tools.recorder_node import (
     adapted_qos,
     LandingWatch,

@@ -19,11 +19,11 @@ import subprocess
 import sys
 from typing import Any, Callable
 
-from agas_guidance.guidance_node import heading_deg_of
+from agas_common.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
+from agas_common.node_support import ns_to_stamp, stamp_to_ns
+from agas_guidance.heading_messages import heading_deg_of
 from agas_guidance.plan_messages import PlanRecord, write_plan_file
-from agas_msgs.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
-from agas_msgs.node_support import ns_to_stamp, stamp_to_ns
 from agas_tools import cli
 from agas_tools.bag_writer import BagWriter, ROSBAG2_METADATA_NAME, RUN_METADATA_NAME
 from agas_tools.processes import ManagedProcess

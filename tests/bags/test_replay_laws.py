@@ -16,7 +16,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from agas_msgs.conventions import TOPIC_STATUS
+from agas_common.conventions import TOPIC_STATUS
 from agas_tools.bag_reader import parse_run_metadata
 from agas_tools.bag_writer import RUN_METADATA_NAME
 from agas_tools.processes import ManagedProcess

@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from agas_msgs.conventions import qualified, RECORDED_TOPICS, TOPIC_PLAN, TOPIC_TRUTH
-from agas_msgs.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
+from agas_common.conventions import qualified, RECORDED_TOPICS, TOPIC_PLAN, TOPIC_TRUTH
+from agas_common.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_tools.bag_reader import drop_outcome, load_drop, parse_run_metadata, summarize
 from agas_tools.bag_writer import RUN_METADATA_NAME
 from mcap.reader import make_reader

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     FRAME_MAP,
     qualified,
     TOPIC_DIAGNOSTICS,

@@ -15,6 +15,7 @@ from dataclasses import fields, replace
 import json
 from pathlib import Path
 
+from agas_common.dataclass_params import to_mapping
 from agas_guidance.batch import fly
 from agas_guidance.scenario import draw_scenario, drop_seeds
 from agas_guidance.study_config import (
@@ -25,7 +26,6 @@ from agas_guidance.study_config import (
     SECTIONS,
     StudyConfig,
 )
-from agas_msgs.dataclass_params import to_mapping
 from agas_tools.cli import main as agas
 import numpy as np
 import pytest

@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 import math
 
+from agas_common.conventions import qualified, RECORDED_TOPICS
+from agas_common.health import Level
 from agas_guidance.data_checks import Fault
 from agas_guidance.guidance_law import GuidanceMode
 from agas_guidance.health import guidance_health
-from agas_msgs.conventions import qualified, RECORDED_TOPICS
-from agas_msgs.health import Level
 from agas_tools.foxglove_layout import LAYOUT_FILE, layout_json
 from agas_tools.visualization import (
     COLOR_INSIDE_CONE,

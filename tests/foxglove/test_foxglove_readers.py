@@ -17,7 +17,7 @@ import subprocess
 import sys
 from typing import Any
 
-from agas_msgs.conventions import qualified, RECORDED_TOPICS
+from agas_common.conventions import qualified, RECORDED_TOPICS
 from agas_tools.processes import ManagedProcess
 import pytest
 from support.foxglove import check_bags, live_report, start_live_check

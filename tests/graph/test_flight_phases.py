@@ -25,10 +25,10 @@ import signal
 import sys
 from typing import Any, Callable, Iterator
 
+from agas_common.node_support import stamp_to_ns
 from agas_guidance.flight_phase import FlightPhase
 from agas_guidance.plan_messages import write_plan_file
 from agas_msgs.msg import GuidanceStatus, RiserCommand
-from agas_msgs.node_support import stamp_to_ns
 from agas_tools.processes import ManagedProcess, pid_alive
 import numpy as np
 import pytest

@@ -16,8 +16,8 @@ import subprocess
 import sys
 from typing import Iterator
 
+from agas_common.conventions import listening_qos, QOS_COMMAND, qualified, TOPIC_STATUS
 from agas_guidance.scenario import draw_scenario
-from agas_msgs.conventions import listening_qos, QOS_COMMAND, qualified, TOPIC_STATUS
 from agas_msgs.msg import GuidanceStatus
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding

@@ -13,8 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 import sys
 
-from agas_guidance.scenario import draw_scenario
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     GRAPH_TOPICS,
     NAMESPACE,
     QOS_LOCKSTEP,
@@ -28,8 +27,9 @@ from agas_msgs.conventions import (
     TOPIC_STATUS,
     TOPIC_TRUTH,
 )
+from agas_common.node_support import stamp_to_ns
+from agas_guidance.scenario import draw_scenario
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState
-from agas_msgs.node_support import stamp_to_ns
 from agas_tools.sitl import (
     COMPASS,
     GPS,

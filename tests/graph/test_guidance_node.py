@@ -13,13 +13,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator
 
-from agas_guidance.batch import plan_scenarios
-from agas_guidance.controller import GuidanceController
-from agas_guidance.guidance_law import GuidanceParams
-from agas_guidance.guidance_node import GuidanceControllerNode
-from agas_guidance.plan_messages import PlanRecord
-from agas_guidance.scenario import draw_scenario
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     QOS_COMMAND,
     QOS_LOCKSTEP,
     QOS_PLAN,
@@ -29,8 +23,14 @@ from agas_msgs.conventions import (
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
 )
+from agas_common.node_support import ns_to_stamp, stamp_to_ns
+from agas_guidance.batch import plan_scenarios
+from agas_guidance.controller import GuidanceController
+from agas_guidance.guidance_law import GuidanceParams
+from agas_guidance.guidance_node import GuidanceControllerNode
+from agas_guidance.plan_messages import PlanRecord
+from agas_guidance.scenario import draw_scenario
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
-from agas_msgs.node_support import ns_to_stamp, stamp_to_ns
 from agas_sensors.emulation import heading_to_quaternion_xyzw, quaternion_to_heading_deg
 from agas_sensors.geodesy import GeoOrigin
 from geometry_msgs.msg import Quaternion, QuaternionStamped

@@ -38,6 +38,7 @@ import sys
 import time
 from typing import Any, Callable, Iterator
 
+from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
 from agas_guidance.controller import GuidanceController
 from agas_guidance.guidance_law import GuidanceParams, GuidanceState
 from agas_guidance.laws import get_law
@@ -45,7 +46,6 @@ from agas_guidance.persistence import GuidanceCheckpoint, plan_digest, state_fro
 from agas_guidance.plan_messages import PlanRecord, read_plan_file, write_plan_file
 from agas_guidance.scenario import draw_scenario
 from agas_msgs.msg import GuidanceStatus, RiserCommand
-from agas_msgs.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
 from agas_tools.bag_reader import DropData, load_drop

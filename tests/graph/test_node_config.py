@@ -17,12 +17,12 @@ import subprocess
 import sys
 from typing import Any
 
+from agas_common.dataclass_params import to_mapping
+from agas_common.node_support import EXIT_CONFIG_ERROR
 from agas_guidance.guidance_node import GuidanceControllerNode, GuidanceNodeConfig
 from agas_guidance.plan_messages import read_plan_file
 from agas_guidance.planner_node import PlannerNodeConfig, TrajectoryPlannerNode
 from agas_guidance.scenario import draw_scenario
-from agas_msgs.dataclass_params import to_mapping
-from agas_msgs.node_support import EXIT_CONFIG_ERROR
 from agas_sensors.compass import CompassParams
 from agas_sensors.compass_node import CompassEmulatorNode, CompassNodeConfig
 from agas_sensors.gps import GpsSaOffParams, GpsSaOnParams
@@ -58,7 +58,7 @@ MODEL_SECTIONS = {  # node -> prefix -> (the core dataclass defaults, fields not
     'gps_emulator': {'gps_sa_on': (GpsSaOnParams(), ()), 'gps_sa_off': (GpsSaOffParams(), ())},
     'compass_emulator': {'compass': (CompassParams(), ('bias_bound_deg',))},
 }
-"""The nodes' model parameters ``prefix.<field>`` (agas_msgs.dataclass_params), one per field
+"""The nodes' model parameters ``prefix.<field>`` (agas_common.dataclass_params), one per field
 of the core's parameter dataclass; sitl sets them from a study config."""
 
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 import time
 
+from agas_common.conventions import QOS_COMMAND, QOS_LOCKSTEP, TOPIC_RISER_COMMAND, TOPIC_TRUTH
+from agas_common.node_support import ns_to_stamp, stamp_to_ns
 from agas_guidance.scenario import draw_scenario
-from agas_msgs.conventions import QOS_COMMAND, QOS_LOCKSTEP, TOPIC_RISER_COMMAND, TOPIC_TRUTH
 from agas_msgs.msg import PlantState, RiserCommand
-from agas_msgs.node_support import ns_to_stamp, stamp_to_ns
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.plant import Plant
 from agas_sim_plant.plant_node import PlantSimulatorNode

@@ -13,14 +13,14 @@ import os
 import signal
 from typing import Iterator
 
-from agas_msgs.node_support import StopSignals
+from agas_common.node_support import StopSignals
+import pytest
+import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
-import pytest
-import rclpy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 from support.ros import RosSandbox, wait_for
 

@@ -24,7 +24,7 @@ import sys
 import time
 from typing import Any
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     GRAPH_TOPICS,
     NAMESPACE,
     qualified,

@@ -29,8 +29,8 @@ from pathlib import Path
 import sys
 import time
 
+from agas_common.node_support import ns_to_stamp, stamp_to_ns
 from agas_msgs.msg import GuidanceStatus
-from agas_msgs.node_support import ns_to_stamp, stamp_to_ns
 import numpy as np
 import rclpy
 from rclpy.duration import Duration

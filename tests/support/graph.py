@@ -13,8 +13,8 @@ import threading
 import time
 from typing import Any
 
-from agas_msgs.conventions import GRAPH_TOPICS, listening_qos, NAMESPACE, qualified
-from agas_msgs.conventions import TOPIC_PLAN
+from agas_common.conventions import GRAPH_TOPICS, listening_qos, NAMESPACE, qualified
+from agas_common.conventions import TOPIC_PLAN
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCommand
 from geometry_msgs.msg import QuaternionStamped
 from rclpy.node import Node
@@ -41,7 +41,7 @@ class GraphListener:
     """Subscribes to every stream of the graph; keeps all messages.
 
     Each subscription has the documented type and the reliability and durability of the
-    documented QoS, with a deep history (``agas_msgs.conventions.listening_qos``) so that a
+    documented QoS, with a deep history (``agas_common.conventions.listening_qos``) so that a
     test process slower than the graph loses nothing.
     """
 

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import math
 from pathlib import Path
 
-from agas_guidance.planner import make_plan
 from agas_guidance.plan_messages import PlanRecord
+from agas_guidance.planner import make_plan
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.wind import WindProfile
@@ -294,7 +294,7 @@ def write_flight_bag(path: Path, flight: SyntheticFlight) -> None:
     from sensor_msgs.msg import NavSatFix, NavSatStatus
     from std_msgs.msg import Float64
 
-    from agas_msgs.node_support import ns_to_stamp
+    from agas_common.node_support import ns_to_stamp
 
     with BagWriter(path) as writer:
         fix_ch = writer.add_topic(FIX_TOPIC, 'sensor_msgs/msg/NavSatFix')

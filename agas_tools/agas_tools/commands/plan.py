@@ -44,9 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``agas plan``."""
+    from agas_common.node_support import ConfigError, EXIT_CONFIG_ERROR
     from agas_guidance.plan_messages import write_plan_file
     from agas_guidance.planner_node import plan_record, PlannerNodeConfig
-    from agas_msgs.node_support import ConfigError, EXIT_CONFIG_ERROR
     import numpy as np
 
     def fail(text: str) -> int:

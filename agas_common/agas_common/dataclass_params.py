@@ -253,9 +253,9 @@ def declare_dataclass(node: Any, prefix: str, base: Any, exclude: tuple[str, ...
     ``dict`` fields are not declared (ROS parameters have no free mapping).
 
     Raises:
-        agas_msgs.node_support.ConfigError: naming the parameter.
+        agas_common.node_support.ConfigError: naming the parameter.
     """
-    from agas_msgs.node_support import ConfigError, declare
+    from agas_common.node_support import ConfigError, declare
 
     values: dict[str, Any] = {}
     for info in field_infos(type(base), exclude):

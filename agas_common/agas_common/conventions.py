@@ -39,9 +39,9 @@ listen to the emulators unchanged.
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
+    qos_profile_sensor_data,
     QoSProfile,
     ReliabilityPolicy,
-    qos_profile_sensor_data,
 )
 
 NAMESPACE = '/agas'

@@ -16,7 +16,7 @@ little rclpy plumbing they have in common so that each node file is only its mes
 * :class:`SubscriberGate`: a start-up barrier, open once a publisher has matched a given
   number of subscriptions (so that a recorder or a supervisor hears a stream from its
   first message; in lockstep the plant re-sends its step until the graph answers).
-* :class:`NodeDiagnostics`: a node's :class:`~agas_msgs.health.Health` published as a
+* :class:`NodeDiagnostics`: a node's :class:`~agas_common.health.Health` published as a
   ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` about once a second of the
   node's clock (sim time in the simulation), attached in one line.
 * :class:`StopSignals`: SIGINT and SIGTERM as a stop request honoured between callbacks.
@@ -35,8 +35,8 @@ import threading
 from types import FrameType, TracebackType
 from typing import Any, Callable, Sequence
 
-from agas_msgs.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
-from agas_msgs.health import Health
+from agas_common.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
+from agas_common.health import Health
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -163,7 +163,7 @@ class NodeDiagnostics:
     """Publish a node's health on ``/diagnostics`` about once per period of its clock.
 
     The node keeps its own state; ``check`` reads it (and must not change it) and returns
-    a :class:`~agas_msgs.health.Health`. The status is named ``<node name>: <task>`` (the
+    a :class:`~agas_common.health.Health`. The status is named ``<node name>: <task>`` (the
     form of ROS's ``diagnostic_updater``), its ``hardware_id`` is ``hardware_id``.
 
     Args:

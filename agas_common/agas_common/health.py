@@ -3,7 +3,7 @@
 A node's health is a :class:`Health`: a :class:`Level` with the meaning the levels have in
 ``diagnostic_msgs/DiagnosticStatus`` (and in ``diagnostic_aggregator``, rqt_robot_monitor
 and Foxglove's diagnostics panels), a one-line message and key-value pairs.
-:class:`agas_msgs.node_support.NodeDiagnostics` publishes it on ``/diagnostics``.
+:class:`agas_common.node_support.NodeDiagnostics` publishes it on ``/diagnostics``.
 
 Levels, as the nodes of this project use them:
 

@@ -1,0 +1,1 @@
+"""agas_common: the plumbing every AGAS node shares (no message definitions)."""
