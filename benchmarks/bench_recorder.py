@@ -18,8 +18,8 @@ import tempfile
 import time
 
 from agas_common.conventions import qualified
-from agas_tools.bag_reader import read_messages
-from agas_tools.commands.bag import recover
+from agas_tools.bag import read_messages
+from agas_tools.bag import recover
 from agas_tools.processes import acquire_domain_id, isolated_ros_env, ManagedProcess
 from agas_tools.recorder_node import recorder_arguments
 

@@ -8,7 +8,7 @@ desktop app or the web app: *Open connection* -> *Foxglove WebSocket*,
 The server is the ``foxglove-sdk`` package's (``foxglove.start_server``). Every topic of
 the ROS graph (this domain) whose message definition is installed is advertised as a
 channel with message encoding ``cdr`` and a ``ros2msg`` schema built by
-:func:`agas_tools.bag_writer.message_definition`, the one schema text the bags carry too,
+:func:`agas_tools.bag.definitions.message_definition`, the one schema text the bags carry too,
 so Foxglove decodes the live view exactly as it decodes a recording. The messages are
 forwarded as the CDR bytes they arrived in (raw subscriptions, no deserialization).
 
@@ -32,7 +32,7 @@ from typing import Any
 
 from agas_common.conventions import TOPIC_CLOCK
 from agas_common.node_support import ConfigError, declare, run_node
-from agas_tools.bag_writer import (
+from agas_tools.bag import (
     message_definition,
     MESSAGE_ENCODING,
     MessageDefinitionError,

@@ -1,6 +1,6 @@
 """Figures of a recorded drop (matplotlib ``Figure`` objects, no pyplot state).
 
-Each ``plot_*`` function takes a :class:`agas_tools.bag_reader.DropData` and returns a
+Each ``plot_*`` function takes a :class:`agas_tools.bag.arrays.DropData` and returns a
 figure, or raises :class:`MissingData` saying which stream it lacks. Every time axis is
 one time base (:func:`time_base`): time since release (sim time in SITL; on a flight's
 wall-clock stamps, estimated from the fixes and the plan's release height), or time since
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from agas_guidance.guidance_law import RISER_NAMES
-from agas_tools.bag_reader import drop_outcome, DropData, format_time, WALL_CLOCK_MIN_NS
+from agas_tools.bag import drop_outcome, DropData, format_time, WALL_CLOCK_MIN_NS
 from matplotlib.figure import Figure
 import numpy as np
 from numpy.typing import NDArray

@@ -4,7 +4,7 @@ Subscribes to every topic of ``agas_common.conventions.RECORDED_TOPICS`` (the lo
 and the view's: diagnostics, visualization) under the ``namespace`` parameter (``/clock``
 and ``/diagnostics`` are absolute) with raw (serialized) subscriptions, so a message is
 written as the CDR bytes it arrived in, without a deserialize/serialize round
-trip, and writes them with :class:`agas_tools.bag_writer.BagWriter`.
+trip, and writes them with :class:`agas_tools.bag.writer.BagWriter`.
 
 Time stamps of a message in the bag:
 
@@ -46,8 +46,8 @@ from agas_common.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC
 from agas_common.conventions import TOPIC_STATUS, TOPIC_TRUTH, TOPIC_VIS_MARKERS
 from agas_common.node_support import STOP_POLL_S, StopSignals
 from agas_msgs.msg import PlantState
-from agas_tools.bag_writer import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
-from agas_tools.bag_writer import json_default, qos_to_dict
+from agas_tools.bag import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
+from agas_tools.bag import json_default, qos_to_dict
 from agas_tools.visualization import LANDING_MARKER_NS
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy

@@ -85,7 +85,7 @@ from agas_common.node_support import StopSignals
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
-from agas_tools.bag_reader import (
+from agas_tools.bag import (
     BagReadError,
     DAMAGE_ERRORS,
     definition_difference,
@@ -98,7 +98,7 @@ from agas_tools.bag_reader import (
     resolve_bag_file,
     summarize,
 )
-from agas_tools.bag_writer import (
+from agas_tools.bag import (
     BagWriter,
     message_definition,
     MessageDefinitionError,

@@ -9,8 +9,8 @@ import subprocess
 import sys
 
 from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
-from agas_tools.bag_reader import read_messages, RecordStream
-from agas_tools.bag_writer import BagWriter
+from agas_tools.bag import read_messages, RecordStream
+from agas_tools.bag import BagWriter
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message

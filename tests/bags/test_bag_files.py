@@ -6,8 +6,8 @@ from pathlib import Path
 
 from agas_common.conventions import GRAPH_TOPICS, QOS_COMMAND, QOS_PLAN, qualified, TOPIC_PLAN
 from agas_tools import cli
-from agas_tools.bag_reader import has_summary, read_messages, scan
-from agas_tools.bag_writer import (
+from agas_tools.bag import has_summary, read_messages, scan
+from agas_tools.bag import (
     BagWriter,
     message_definition,
     normalize_type_name,

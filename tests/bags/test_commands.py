@@ -10,7 +10,7 @@ import sys
 
 from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN, TOPIC_TRUTH
 from agas_tools import __version__, cli
-from agas_tools.bag_writer import BagWriter
+from agas_tools.bag import BagWriter
 from agas_tools.plots import PLOTS
 from matplotlib.image import imread
 import pytest

@@ -13,7 +13,7 @@ import time
 
 from agas_common.conventions import qualified
 from agas_tools import cli
-from agas_tools.bag_reader import has_summary, scan
+from agas_tools.bag import has_summary, scan
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 import pytest

@@ -17,7 +17,7 @@ from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.canopy import C9, canopy_from_mapping, load_canopy_file
 from agas_sim_plant.wind import WindProfile
 from agas_tools import cli
-from agas_tools.bag_reader import load_drop
+from agas_tools.bag import load_drop
 from agas_tools.plots import plot_altitude, plot_ground_track, time_base, write_plots
 import numpy as np
 import pytest

@@ -14,7 +14,7 @@ from typing import Any
 
 from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_CLOCK, TOPIC_PLAN
 from agas_tools import __version__
-from agas_tools.bag_reader import has_summary
+from agas_tools.bag import has_summary
 from mcap.reader import make_reader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from support import fake_drop

@@ -25,7 +25,7 @@ from agas_guidance.heading_messages import heading_deg_of
 from agas_guidance.plan_messages import PlanRecord, write_plan_file
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_tools import cli
-from agas_tools.bag_writer import BagWriter, ROSBAG2_METADATA_NAME, RUN_METADATA_NAME
+from agas_tools.bag import BagWriter, ROSBAG2_METADATA_NAME, RUN_METADATA_NAME
 from agas_tools.processes import ManagedProcess
 from agas_tools.replay import guidance_config_file, guidance_defaults, guidance_parameters
 from geometry_msgs.msg import QuaternionStamped

@@ -48,7 +48,7 @@ from agas_guidance.scenario import draw_scenario
 from agas_msgs.msg import GuidanceStatus, RiserCommand
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
-from agas_tools.bag_reader import DropData, load_drop
+from agas_tools.bag import DropData, load_drop
 from agas_tools.processes import ManagedProcess, pid_alive
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 import numpy as np

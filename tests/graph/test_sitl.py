@@ -21,7 +21,7 @@ import signal
 from agas_guidance.batch import fly
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
-from agas_tools.bag_reader import drop_outcome, load_drop, summarize
+from agas_tools.bag import drop_outcome, load_drop, summarize
 from agas_tools.processes import pid_alive
 import numpy as np
 import pytest

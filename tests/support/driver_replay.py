@@ -49,7 +49,7 @@ from typing import Any, IO
 
 from agas_common.node_support import ns_to_stamp
 from agas_sensors.emulation import quaternion_to_heading_deg
-from agas_tools.bag_reader import load_drop
+from agas_tools.bag import load_drop
 from geometry_msgs.msg import Quaternion, QuaternionStamped
 import numpy as np
 import rclpy

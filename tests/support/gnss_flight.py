@@ -90,7 +90,7 @@ def write_flight_bag(path: Path, log: FlightLog, origin: GeoOrigin, *,
                      topic: str = '/gnss/fix', plan_record=None) -> Path:
     """Write the log as NavSatFix messages (and a plan, if given) with mcap's writer."""
     from agas_common.conventions import qualified, TOPIC_PLAN
-    from agas_tools.bag_writer import message_definition
+    from agas_tools.bag import message_definition
     from builtin_interfaces.msg import Time
     from mcap.writer import Writer
     from rclpy.serialization import serialize_message

@@ -289,7 +289,7 @@ def main_canopy_plan(flight: SyntheticFlight, plan_height_m: float | None = None
 
 def write_flight_bag(path: Path, flight: SyntheticFlight) -> None:
     """Write the log as a flight's MCAP bag on the drivers' topics (see the docstring)."""
-    from agas_tools.bag_writer import BagWriter
+    from agas_tools.bag import BagWriter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import NavSatFix, NavSatStatus
     from std_msgs.msg import Float64

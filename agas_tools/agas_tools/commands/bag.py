@@ -20,9 +20,7 @@ import sys
 from typing import Any, TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from agas_tools.bag_reader import BagSummary, DropOutcome, RecordStream
-    from agas_tools.bag_writer import BagWriter
-    from mcap.records import Schema
+    from agas_tools.bag import BagSummary, DropOutcome
 
 # The bag reader and writer (mcap, yaml, rclpy's QoS) are imported where a bag command
 # runs, not when `agas` builds its parser.
@@ -53,15 +51,14 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 def format_time(ns: int | None) -> str:
     """Format a log time: seconds for sim time, UTC date and time for wall-clock time."""
-    from agas_tools.bag_reader import format_time as _format_time
+    from agas_tools.bag import format_time as _format_time
 
     return '-' if ns is None else _format_time(ns)
 
 
 def format_summary(summary: BagSummary) -> list[str]:
     """Format the lines ``agas bag info`` prints for the file (all but the outcome)."""
-    from agas_tools.bag_reader import parse_run_metadata
-    from agas_tools.bag_writer import RUN_METADATA_NAME
+    from agas_tools.bag import parse_run_metadata, RUN_METADATA_NAME
 
     lines = [f'file:       {summary.path}  ({summary.file_bytes / 1e6:.2f} MB)']
     if summary.indexed:
@@ -120,7 +117,7 @@ def format_outcome(outcome: DropOutcome | None) -> list[str]:
 
 def run_info(args: argparse.Namespace) -> int:
     """``agas bag info``."""
-    from agas_tools.bag_reader import BagReadError, drop_outcome, load_drop, summarize
+    from agas_tools.bag import BagReadError, drop_outcome, load_drop, summarize
 
     try:
         summary = summarize(args.file)
@@ -132,64 +129,9 @@ def run_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def recover(input_path: Path, output_path: Path, *, overwrite: bool = False
-            ) -> tuple[BagWriter, RecordStream, int]:
-    """Copy every intact record of ``input_path`` into a complete bag at ``output_path``.
-
-    Returns:
-        The closed writer (counts, time span), the input stream (where it stopped) and
-        the number of messages skipped because their channel was never defined.
-
-    Raises:
-        BagReadError: if the input cannot be read at all.
-        FileExistsError: if the output exists and ``overwrite`` is false.
-        OSError: if the output cannot be written.
-    """
-    from agas_tools.bag_reader import RecordStream, summary_definitions
-    from agas_tools.bag_writer import BagWriter, ROSBAG2_METADATA_NAME
-    from mcap.records import Channel, Message, Metadata
-
-    stream = RecordStream(input_path)
-    summary_schemas, summary_channels = summary_definitions(input_path)
-    writer: BagWriter | None = None
-    channel_map: dict[int, int] = {}
-    orphans = 0
-
-    def add_channel(channel: Channel, schema: Schema | None) -> None:
-        if writer is not None and schema is not None and channel.id not in channel_map:
-            channel_map[channel.id] = writer.add_topic(
-                channel.topic, schema.name, schema_text=schema.data.decode('utf-8'),
-                schema_encoding=schema.encoding, channel_metadata=channel.metadata)
-
-    try:
-        for record in stream:
-            if writer is None:
-                writer = BagWriter(output_path, overwrite=overwrite, run_record={})
-            if isinstance(record, Channel):
-                add_channel(record, stream.bag.schemas.get(record.schema_id))
-            elif isinstance(record, Message):
-                if record.channel_id not in channel_map and (
-                        record.channel_id in summary_channels):  # its definition was damaged
-                    channel = summary_channels[record.channel_id]
-                    add_channel(channel, summary_schemas.get(channel.schema_id))
-                target = channel_map.get(record.channel_id)
-                if target is None:
-                    orphans += 1
-                    continue
-                writer.write(target, record.data, record.log_time, record.publish_time)
-            elif isinstance(record, Metadata) and record.name != ROSBAG2_METADATA_NAME:
-                writer.add_metadata(record.name, record.metadata)
-        if writer is None:
-            writer = BagWriter(output_path, overwrite=overwrite, run_record={})
-    finally:
-        if writer is not None:
-            writer.close()
-    return writer, stream, orphans
-
-
 def run_recover(args: argparse.Namespace) -> int:
     """``agas bag recover``."""
-    from agas_tools.bag_reader import BagReadError
+    from agas_tools.bag import BagReadError, recover
 
     if args.input.resolve() == args.output.resolve():
         print('agas bag recover: OUTPUT must differ from INPUT (the input is kept as is)',

@@ -59,7 +59,7 @@ def run_fit(args: argparse.Namespace) -> int:
 
     from agas_sim_plant.atmosphere import air_density_kg_m3
     from agas_sim_plant.canopy import canopy_from_mapping, CanopyFileError
-    from agas_tools.bag_reader import BagReadError, format_time, load_drop
+    from agas_tools.bag import BagReadError, format_time, load_drop
     from agas_tools.canopy_fit import fit_descent, FitError, FitParams
     import yaml
 

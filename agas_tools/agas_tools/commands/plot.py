@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     """``agas plot``."""
     import matplotlib
     matplotlib.use('Agg')
-    from agas_tools.bag_reader import BagReadError, load_drop
+    from agas_tools.bag import BagReadError, load_drop
     from agas_tools.plots import write_plots
 
     out_dir = args.out or args.file.with_name(args.file.name.removesuffix('.mcap')

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.file.exists():
         return _error(f'{args.file}: no such file')
     if args.file.is_dir():
-        from agas_tools.bag_reader import BagReadError, resolve_bag_file
+        from agas_tools.bag import BagReadError, resolve_bag_file
         try:
             resolve_bag_file(args.file)
         except BagReadError as exc:

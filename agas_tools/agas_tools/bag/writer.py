@@ -34,7 +34,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-import functools
 import json
 import os
 from pathlib import Path
@@ -42,168 +41,47 @@ import time
 from typing import Any, BinaryIO, Callable
 
 from agas_tools import software_version
-from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+from agas_tools.bag.definitions import message_definition, type_description_hash
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, Writer
 import yaml
 
+
 PROFILE = 'ros2'
+
+
 MESSAGE_ENCODING = 'cdr'
+
+
 SCHEMA_ENCODING = 'ros2msg'
+
+
 METADATA_VERSION = 9
+
+
 STORAGE_IDENTIFIER = 'mcap'
+
+
 ROS_DISTRO = 'jazzy'
+
+
 ROSBAG2_METADATA_NAME = 'rosbag2'
+
+
 ROSBAG2_METADATA_KEY = 'serialized_metadata'
+
+
 RUN_METADATA_NAME = 'agas_run'
-DEFINITION_SEPARATOR = '=' * 80
+
 
 DEFAULT_CHUNK_SIZE = 64 * 1024
 """Bytes of message data gathered before a chunk is written (rosbag2's default is 768 KiB)."""
 
+
 DEFAULT_FLUSH_PERIOD_S = 0.5
 """Longest time a received message waits in memory before it reaches the file, s."""
 
-PRIMITIVE_TYPES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring',
-})
 
 _NS_PER_S = 1_000_000_000
-
-
-class MessageDefinitionError(LookupError):
-    """A message type's ``.msg`` definition (or one of its dependencies) was not found."""
-
-
-def normalize_type_name(type_name: str, package_context: str | None = None) -> str:
-    """Return the full ``pkg/msg/Type`` name of a type as written in a ``.msg`` field.
-
-    ``pkg/Type`` and ``pkg/msg/Type`` name a type of another package; a bare ``Type`` is of
-    ``package_context``, except ``Header``, which is ``std_msgs/msg/Header`` (rosidl's rule).
-
-    Raises:
-        ValueError: for a bare name without a package context, or a malformed name.
-    """
-    parts = type_name.split('/')
-    if len(parts) == 3 and parts[1] == 'msg' and all(parts):
-        return type_name
-    if len(parts) == 2 and all(parts):
-        return f'{parts[0]}/msg/{parts[1]}'
-    if len(parts) == 1 and parts[0]:
-        if parts[0] == 'Header':
-            return 'std_msgs/msg/Header'
-        if package_context:
-            return f'{package_context}/msg/{parts[0]}'
-    raise ValueError(f'cannot resolve message type name {type_name!r}')
-
-
-def msg_dependencies(msg_text: str, package: str) -> list[str]:
-    """Full names of the non-primitive field types of a ``.msg`` text, sorted, each once.
-
-    Args:
-        msg_text: the ``.msg`` file content (comments and constants are skipped).
-        package: the package the ``.msg`` belongs to (for bare type names).
-    """
-    return sorted({normalize_type_name(written, package)
-                   for written in written_dependencies(msg_text, package)})
-
-
-def written_dependencies(msg_text: str, package: str) -> list[str]:
-    """Field types of a ``.msg`` text as written, sorted, each once (rosbag2's names).
-
-    A type with a package (``std_msgs/Header``, or ``pkg/msg/Type``) is kept as written; a
-    bare ``Type`` becomes ``package/Type`` (``LocalMessageDefinitionSource`` of rosbag2
-    Jazzy, ``parse_msg_dependencies``). Primitive types, comments and constants are skipped.
-    """
-    found = set()
-    for line in msg_text.splitlines():
-        line = line.strip()
-        if not line or line.startswith('#'):
-            continue
-        type_token = line.split()[0]
-        base = type_token.split('[', 1)[0].split('<=', 1)[0]
-        if base in PRIMITIVE_TYPES:
-            continue
-        found.add(base if '/' in base else f'{package}/{base}')
-    return sorted(found)
-
-
-def _split_type_name(type_name: str) -> tuple[str, str]:
-    package, _, short = normalize_type_name(type_name).partition('/msg/')
-    return package, short
-
-
-def _share_file(type_name: str, suffix: str) -> Path:
-    package, short = _split_type_name(type_name)
-    try:
-        share = get_package_share_directory(package)
-    except (PackageNotFoundError, ValueError) as exc:
-        raise MessageDefinitionError(
-            f'package {package!r} of {type_name} is not in the ament index '
-            f'(AMENT_PREFIX_PATH): source scripts/env.sh') from exc
-    return Path(share) / 'msg' / f'{short}{suffix}'
-
-
-@functools.lru_cache(maxsize=None)
-def msg_text(type_name: str) -> str:
-    """Read the ``.msg`` file text of a type from its package's share directory.
-
-    Raises:
-        MessageDefinitionError: if the package or the file is missing.
-    """
-    path = _share_file(type_name, '.msg')
-    try:
-        return path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise MessageDefinitionError(f'no message definition for {type_name}: '
-                                     f'cannot read {path}') from exc
-
-
-@functools.lru_cache(maxsize=None)
-def message_definition(type_name: str) -> str:
-    """Build the concatenated ``ros2msg`` schema text of a type and all its dependencies.
-
-    The layout is rosbag2's (``LocalMessageDefinitionSource::get_full_text``): the type's
-    text, then for each dependency not yet written, depth first and in sorted order of the
-    names as written in the ``.msg`` field types, a newline, a line of 80 ``=``, a line
-    ``MSG: pkg/Type`` (the name as written, see :func:`written_dependencies`) and the
-    dependency's own concatenation.
-
-    Raises:
-        MessageDefinitionError: if a definition is missing, or the dependencies nest
-            deeper than 50 levels (a cycle).
-    """
-    root = normalize_type_name(type_name)
-    seen = {root}
-
-    def append(name: str, depth: int) -> str:
-        if depth > 50:
-            raise MessageDefinitionError(f'dependencies of {root} nest too deep (a cycle?)')
-        text = msg_text(name)
-        result = text
-        for written in written_dependencies(text, _split_type_name(name)[0]):
-            if written in seen:
-                continue
-            seen.add(written)
-            result += f'\n{DEFINITION_SEPARATOR}\nMSG: {written}\n'
-            result += append(normalize_type_name(written), depth + 1)
-        return result
-
-    return append(root, 0)
-
-
-@functools.lru_cache(maxsize=None)
-def type_description_hash(type_name: str) -> str:
-    """Look up the ``RIHS01_...`` hash rosidl generated for a type ('' if not available)."""
-    full = normalize_type_name(type_name)
-    try:
-        description = json.loads(_share_file(full, '.json').read_text(encoding='utf-8'))
-    except (MessageDefinitionError, OSError, ValueError):
-        return ''
-    for entry in description.get('type_hashes', []):
-        if entry.get('type_name') == full:
-            return str(entry.get('hash_string', ''))
-    return ''
 
 
 def _duration_dict(duration: Any) -> dict[str, int]:
@@ -524,11 +402,3 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-__all__ = [
-    'BagWriter', 'MessageDefinitionError', 'TopicRecord', 'bag_metadata',
-    'dump_bag_metadata', 'json_default', 'message_definition', 'msg_dependencies',
-    'normalize_type_name', 'parse_qos_profiles_yaml', 'qos_profiles_yaml', 'qos_to_dict',
-    'run_metadata_record', 'type_description_hash', 'written_dependencies',
-]
