@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from agas_guidance.guidance_law import GAS_BUDGET_INPUTS
 from agas_tools.compare import format_table, run_comparison
+import numpy as np
 
 CEP_GOAL_M = 50.0
 """The paper's design goal: 50 m CEP."""

@@ -9,10 +9,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from agas_guidance.batch import fly, plan_scenarios
 from agas_guidance.scenario import draw_scenario, drop_seeds
+import numpy as np
 
 
 def main() -> None:

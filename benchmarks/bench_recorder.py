@@ -18,8 +18,7 @@ import tempfile
 import time
 
 from agas_common.conventions import qualified
-from agas_tools.bag import read_messages
-from agas_tools.bag import recover
+from agas_tools.bag import read_messages, recover
 from agas_tools.processes import acquire_domain_id, isolated_ros_env, ManagedProcess
 from agas_tools.recorder_node import recorder_arguments
 

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ('agas_sim_plant', 'agas_sensors', 'agas_guidance', 'agas_tools')
 
 # Runs in a subprocess, against whichever tree is first on PYTHONPATH (APIs both have).
-STAGES = r'''
+STAGES = r"""
 import hashlib, json, statistics, sys, time
 import numpy as np
 from agas_guidance.batch import fly, plan_scenarios
@@ -67,7 +67,7 @@ print(json.dumps({
                for k, v in times.items()},
     'digest': digest.hexdigest(),
 }))
-'''
+"""
 
 
 def _env(old_tree: Path | None) -> dict[str, str]:

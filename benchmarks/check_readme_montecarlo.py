@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
-from typing import Callable
+from typing import Any, Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS, SEED = 600, 1
@@ -54,7 +54,7 @@ def tables() -> list[tuple[str, int, str]]:
     from agas_tools.sweep import run_sweep, Vary
 
     out = []
-    variations = {
+    variations: dict[str, dict[str, Any]] = {
         'default (forecast age uniform 0-6 h)': {},
         '`{"forecast_age_max_h": 1.0}`': {'forecast_age_max_h': 1.0},
         '`{"forecast_age_max_h": 0.0}` (perfect forecast but GPS/compass/release errors)':

@@ -11,9 +11,9 @@ Usage: python scripts/fix_wheel_paths.py VENV
 
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import sysconfig
-from pathlib import Path
 
 OLD_PREFIX = '/opt/python/cp311-cp311'
 

@@ -1,10 +1,16 @@
 #!/usr/bin/env bash
-# The README's test command: set up (idempotent), then run all three test tiers
-# (core, node graph, bags) and the packages' ament lint. Extra arguments go to pytest.
+# The README's test command: set up (idempotent), lint (ruff over the whole repository,
+# mypy over the packages, the example law, benchmarks/ and scripts/; configured in
+# pyproject.toml), then run all three test tiers (core, node graph, bags) and the
+# packages' ament lint. A lint or type error fails the run. Extra arguments go to pytest.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/setup.sh"
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
+ruff check --quiet .
+mypy --no-error-summary agas_common/agas_common agas_sim_plant/agas_sim_plant \
+  agas_sensors/agas_sensors agas_guidance/agas_guidance agas_tools/agas_tools \
+  examples/agas_example_law/src benchmarks scripts/fix_wheel_paths.py
 exec python -m pytest "$@"

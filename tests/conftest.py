@@ -1,7 +1,7 @@
 """Shared pytest configuration of the three test tiers (core, graph, bags)."""
 
-import sys
 from pathlib import Path
+import sys
 
 ROOT = Path(__file__).resolve().parents[1]
 # Test helpers (tests/support) importable as `support`.

@@ -80,7 +80,7 @@ class BatchResult:
     flight_time_s: NDArray[np.float64]
     carp_en_m: NDArray[np.float64]
     release_enu_m: NDArray[np.float64]
-    tracks: list[dict[str, NDArray]] = field(default_factory=list)
+    tracks: list[dict[str, NDArray[Any]]] = field(default_factory=list)
     law_params: dict[str, Any] = field(default_factory=dict)
     law_version: str = ''
 
@@ -218,7 +218,7 @@ def fly(scenarios: Sequence[DropScenario], controller: str | None = None,
                                  phases=phases)
     control.arm(np.ones(n, dtype=bool))
     n_rec = min(int(record_tracks), n)
-    rec: dict[str, list[NDArray]] = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
+    rec: dict[str, list[NDArray[Any]]] = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
 
     k = 0
     while True:

@@ -153,13 +153,13 @@ class GuidanceController:
         used_before = np.asarray(state.inputs_used, dtype=np.int64)
         state, decision = self.law.step(state, obs, self.plan, self.law_params)
         command = np.asarray(decision.released, dtype=np.bool_) & obs.valid[:, None]
-        refused = np.zeros(obs.n_drops, dtype=np.bool_)
+        refused: NDArray[np.bool_] = np.zeros(obs.n_drops, dtype=np.bool_)
         if self.params.enforce_budget:
             new = command & ~previous
             remaining = np.maximum(int(self.params.budget_inputs) - used_before, 0)
             rank = np.cumsum(new, axis=1)  # grant in riser order A, B, C, D
             granted = new & (rank <= remaining[:, None])
-            refused = (new & ~granted).any(axis=1)
+            refused = np.asarray((new & ~granted).any(axis=1))
             command = command & (previous | granted)
         inputs_used = count_inputs(previous, command, used_before)
         if (refused.any() or not np.array_equal(command, decision.released)
@@ -226,7 +226,7 @@ def _rows(step: NDArray[np.bool_], new: Any, old: Any, n: int, *, released: NDAr
     Raises:
         TypeError: for a non-dataclass state of N > 1 drops with rows both stepped and not.
     """
-    if not dataclasses.is_dataclass(new):
+    if not dataclasses.is_dataclass(new) or isinstance(new, type):
         if step.all() or not step.any():
             chosen = new if step.all() else old
             return chosen
@@ -241,5 +241,5 @@ def _rows(step: NDArray[np.bool_], new: Any, old: Any, n: int, *, released: NDAr
     changes['released'] = released
     changes['inputs_used'] = inputs_used
     if 'control_on' in changes:
-        changes['control_on'] = np.where(step, new.control_on, old.control_on & hold)
+        changes['control_on'] = np.where(step, getattr(new, 'control_on'), old.control_on & hold)
     return dataclasses.replace(new, **changes)

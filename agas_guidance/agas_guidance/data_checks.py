@@ -365,7 +365,7 @@ class FixCheck:
     def reset(self, start_s: float | None = None) -> None:
         """Forget every fix (e.g. after the clock jumped back); restart the start grace."""
         self._start_s = start_s
-        self._last_stamp_s: float | None = None
+        self._last_stamp_s = None
         self._last_receive_s: float | None = None
         self._reference: tuple[float, float, float, FloatArray | None] | None = None
         self._candidate: tuple[float, float, float, FloatArray | None] | None = None

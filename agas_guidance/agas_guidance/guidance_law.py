@@ -31,6 +31,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 import enum
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -227,7 +228,7 @@ class GuidanceDecision:
     mode: IntArray
     inputs_used: IntArray
     inputs_remaining: IntArray
-    diagnostics: Mapping[str, NDArray] = field(default_factory=dict)
+    diagnostics: Mapping[str, NDArray[Any]] = field(default_factory=dict)
 
 
 def body_error_m(error_en_m: ArrayLike, heading_deg: ArrayLike) -> FloatArray:

@@ -109,8 +109,13 @@ from agas_guidance.guidance_law import (
 )
 from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_guidance.health import guidance_health
-from agas_guidance.laws import format_law_params, get_law, law_version, LawError
-from agas_guidance.laws import parse_law_param_texts
+from agas_guidance.laws import (
+    format_law_params,
+    get_law,
+    law_version,
+    LawError,
+    parse_law_param_texts,
+)
 from agas_guidance.persistence import (
     checkpoint_from_state,
     load_checkpoint,

@@ -45,7 +45,7 @@ import math
 import os
 from pathlib import Path
 import tempfile
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -237,7 +237,8 @@ def checkpoint_from_state(
         target_en_m=(float(target_en_m[0]), float(target_en_m[1])),
         inputs_used=int(state.inputs_used[row]),
         control_on=bool(control_on[row]) if control_on is not None else False,
-        released=tuple(bool(v) for v in state.released[row]),
+        released=cast('tuple[bool, bool, bool, bool]',
+                      tuple(bool(v) for v in state.released[row])),
         last_stamp_s=float(last_stamp_s),
         law=str(law.name) if law is not None else 'paper',
         law_state=law.state_to_json(state, row) if law is not None else None,

@@ -191,7 +191,8 @@ class Plan:
     @property
     def n_points(self) -> NDArray[np.int64]:
         """(N,) number of real (unpadded) points of each row."""
-        return np.sum(self.altitude_m > 0.0, axis=1).astype(np.int64) + 1
+        count: NDArray[np.int64] = np.sum(self.altitude_m > 0.0, axis=1).astype(np.int64) + 1
+        return count
 
     def position_at_altitude_en_m(self, altitude_m: ArrayLike) -> FloatArray:
         """

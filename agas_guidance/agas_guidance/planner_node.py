@@ -32,6 +32,7 @@ from agas_sensors.origin_parameters import declare_origin, origin_from_parameter
 from agas_sim_plant.canopy import CanopyParams, load_canopy
 from agas_sim_plant.wind import load_sounding, SoundingError
 from rclpy.node import Node
+
 NODE_NAME = 'trajectory_planner'
 
 

@@ -153,7 +153,8 @@ class Part:
             if depth == len(names):
                 return instance
             return replace(obj, **{names[depth]: rebuild(getattr(obj, names[depth]), depth + 1)})
-        return rebuild(study, 0)
+        rebuilt: StudyConfig = rebuild(study, 0)
+        return rebuilt
 
     def infos(self) -> list[FieldInfo]:
         """Return the keys of this part."""

@@ -120,7 +120,8 @@ def compass_noise_sequence(rng: np.random.Generator, n_samples: int) -> NDArray[
 def _dynamic_variate(noise: NDArray[np.float64], params: CompassParams) -> NDArray[np.float64]:
     """Map standard normal draws to the dynamic variate xi (U(-1, 1) or N(0, 1))."""
     if params.dynamic_distribution == 'uniform':
-        return 2.0 * scipy.special.ndtr(noise) - 1.0
+        xi: NDArray[np.float64] = 2.0 * scipy.special.ndtr(noise) - 1.0
+        return xi
     return noise
 
 

@@ -80,7 +80,8 @@ class GpsEmulator:
         """Fix position in ENU (truth + model error at sample k), (N, 3) metres."""
         if not 0 <= k < self.n_samples:
             raise IndexError(f'GPS sample {k} outside the drawn sequence of {self.n_samples}')
-        return np.asarray(truth_enu_m, dtype=np.float64) + self.error_enu_m[:, k, :]
+        fix: FloatArray = np.asarray(truth_enu_m, dtype=np.float64) + self.error_enu_m[:, k, :]
+        return fix
 
     def fix_geodetic(self, k: int, truth_enu_m: ArrayLike
                      ) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -105,6 +105,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import functools
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -241,8 +242,8 @@ class SaOnFilter:
 
     numerator: NDArray[np.float64]
     denominator: NDArray[np.float64]
-    poles_printed: NDArray[np.complex128]
-    poles: NDArray[np.complex128]
+    poles_printed: NDArray[np.inexact[Any]]
+    poles: NDArray[np.inexact[Any]]
     state_sqrt_cov: NDArray[np.float64]
     h2_norm: float
 
@@ -315,7 +316,9 @@ def _model_step_indices(n_samples: int, sample_period_s: float,
                         model_sample_period_s: float) -> NDArray[np.int64]:
     """Index of the model step held at each sample instant k * sample_period_s (ZOH)."""
     ratio = sample_period_s / model_sample_period_s
-    return np.floor(np.arange(n_samples) * ratio + _STEP_EPSILON).astype(np.int64)
+    index: NDArray[np.int64] = np.floor(np.arange(n_samples) * ratio
+                                        + _STEP_EPSILON).astype(np.int64)
+    return index
 
 
 def _draw_sa_on(rng: np.random.Generator, n_model_steps: int, params: GpsSaOnParams
@@ -362,7 +365,8 @@ def _gauss_markov(standard: NDArray[np.float64], sd_m: float, tau_s: float,
     phi = math.exp(-sample_period_s / tau_s)
     forcing = sd_m * math.sqrt(1.0 - phi * phi) * standard
     forcing[:, 0, :] = sd_m * standard[:, 0, :]
-    return scipy.signal.lfilter([1.0], [1.0, -phi], forcing, axis=1)
+    filtered: NDArray[np.float64] = scipy.signal.lfilter([1.0], [1.0, -phi], forcing, axis=1)
+    return filtered
 
 
 def _validate_common(n_samples: int, sample_period_s: float) -> None:
@@ -412,7 +416,7 @@ def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator], n_samples: in
         step_index = _model_step_indices(n_samples, sample_period_s,
                                          sa_on_params.model_sample_period_s)
         n_model_steps = int(step_index[-1]) + 1
-        draws = [_draw_sa_on(rngs[i], n_model_steps, sa_on_params) for i in on_rows]
+        draws = [_draw_sa_on(rngs[int(i)], n_model_steps, sa_on_params) for i in on_rows]
         zi = np.stack([state for state, _ in draws])
         white = np.stack([noise for _, noise in draws])
         model = sa_on_filter(sa_on_params)
@@ -420,7 +424,7 @@ def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator], n_samples: in
                                             axis=1, zi=zi)[0]
         errors[on_rows] = model_output[:, step_index, :]
     if off_rows.size:
-        standard = np.stack([_draw_sa_off(rngs[i], n_samples) for i in off_rows])
+        standard = np.stack([_draw_sa_off(rngs[int(i)], n_samples) for i in off_rows])
         p = sa_off_params
         accuracy = _gauss_markov(standard[:, :, 0, :], p.accuracy_sd_per_axis_m,
                                  p.accuracy_tau_s, sample_period_s)
@@ -456,8 +460,10 @@ def gps_error_sequence_enu_m(rng: np.random.Generator, n_samples: int, sa_on: bo
     Raises:
         ValueError: on a non-positive period or negative count.
     """
-    return gps_error_sequences_enu_m([rng], n_samples, np.array([bool(sa_on)]),
-                                     sample_period_s, sa_on_params, sa_off_params)[0]
+    sequences = gps_error_sequences_enu_m([rng], n_samples, np.array([bool(sa_on)]),
+                                          sample_period_s, sa_on_params, sa_off_params)
+    first: NDArray[np.float64] = sequences[0]
+    return first
 
 
 def navsatfix_covariance_enu_m2(sa_on: bool,

@@ -361,6 +361,7 @@ def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
                                   'at_altitude_msl_m')
         if density is None:
             from agas_sim_plant.atmosphere import air_density_kg_m3
+            assert altitude_msl is not None  # exactly one of the two, checked above
             density = float(air_density_kg_m3(altitude_msl))
         area_m2 = math.pi * diameter_m ** 2 / 4.0
         drag = 2.0 * mass_kg * GRAVITY_M_S2 / (density * rate * rate * area_m2)

@@ -19,6 +19,8 @@ so a drop's result does not depend on the others.
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,7 +29,7 @@ __all__ = ['advance_drops']
 FloatArray = NDArray[np.float64]
 
 
-def _compiled():  # pragma: no cover - trivial import wrapper
+def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
     """Return the compiled kernel (numba imported on first use, compiled code cached)."""
     global _KERNEL
     if _KERNEL is None:
@@ -37,7 +39,7 @@ def _compiled():  # pragma: no cover - trivial import wrapper
     return _KERNEL
 
 
-_KERNEL = None
+_KERNEL: Callable[..., None] | None = None
 
 
 def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_h,
@@ -194,7 +196,7 @@ def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_
 def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
                   decay_half: FloatArray, decay_full: FloatArray, sin_h: FloatArray,
                   cos_h: FloatArray, controlled: bool, row_base: NDArray[np.int64],
-                  wind: tuple, ground_msl_m: float, density: tuple,
+                  wind: tuple[Any, ...], ground_msl_m: float, density: tuple[Any, ...],
                   constants: tuple[float, float, float, float], dt_s: float, steps0: int,
                   n_steps: int, trace: FloatArray
                   ) -> tuple[NDArray[np.int64], NDArray[np.bool_], FloatArray]:

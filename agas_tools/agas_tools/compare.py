@@ -248,7 +248,8 @@ def comparison_plots(comparison: Comparison, out_dir: Path) -> list[Path]:
     top = max(int(comparison.results[law].inputs_used.max()) for law in laws)
     bins = np.arange(0, top + 2) - 0.5
     for law in laws:
-        ax.hist(comparison.results[law].inputs_used, bins=bins, alpha=0.5, label=law)
+        ax.hist(comparison.results[law].inputs_used,
+                bins=bins, alpha=0.5, label=law)  # type: ignore[arg-type]
     ax.axvline(GuidanceParams().budget_inputs + 0.5, color='red', linestyle=':',
                label='budget')
     ax.set_xlabel('inputs used per drop')

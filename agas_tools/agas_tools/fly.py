@@ -36,8 +36,7 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping
 
-from agas_common.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND
-from agas_common.conventions import TOPIC_STATUS
+from agas_common.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND, TOPIC_STATUS
 from agas_common.node_support import StopSignals
 from agas_guidance.data_checks import DataCheckParams, FaultLog
 from agas_guidance.guidance_law import RISER_NAMES

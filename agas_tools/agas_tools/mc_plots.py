@@ -78,7 +78,7 @@ def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
         inputs = study.controlled.inputs_used
         fig, ax = plt.subplots(figsize=(7, 4.5))
         bins = np.arange(0, max(int(inputs.max()), 26) + 2) - 0.5
-        ax.hist(inputs, bins=bins, color='tab:blue', alpha=0.8)
+        ax.hist(inputs, bins=bins, color='tab:blue', alpha=0.8)  # type: ignore[arg-type]
         ax.axvline(25, color='r', ls='--', label='gas budget (25 inputs)')
         ax.axvline(inputs.mean(), color='k', label=f'mean {inputs.mean():.1f}')
         ax.set_xlabel('riser inputs per drop')

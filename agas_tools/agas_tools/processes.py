@@ -21,7 +21,7 @@ import signal
 import stat
 import subprocess
 import time
-from typing import IO, Iterator, Mapping, Sequence
+from typing import Callable, IO, Iterator, Mapping, Sequence
 
 from agas_tools.dds_profile import PROFILE_VARIABLES
 
@@ -145,6 +145,7 @@ def ros_environ(env: Mapping[str, str], keys: Sequence[str] = ROS_ENV_KEYS) -> I
 _PR_SET_PDEATHSIG = 1
 # Resolved once in the parent: between fork and exec the child only calls a function
 # pointer (no dlopen, no locks), which is safe even in a multi-threaded supervisor.
+_PRCTL: Callable[..., int] | None
 try:
     _PRCTL = ctypes.CDLL('libc.so.6', use_errno=True).prctl
 except (OSError, AttributeError):  # not glibc Linux: children just outlive a SIGKILL

@@ -42,12 +42,24 @@ import sys
 import time
 from typing import Any, Callable
 
-from agas_common.conventions import NAMESPACE, qualified, RECORDED_TOPICS, TOPIC_CLOCK
-from agas_common.conventions import TOPIC_STATUS, TOPIC_TRUTH, TOPIC_VIS_MARKERS
+from agas_common.conventions import (
+    NAMESPACE,
+    qualified,
+    RECORDED_TOPICS,
+    TOPIC_CLOCK,
+    TOPIC_STATUS,
+    TOPIC_TRUTH,
+    TOPIC_VIS_MARKERS,
+)
 from agas_common.node_support import STOP_POLL_S, StopSignals
 from agas_msgs.msg import PlantState
-from agas_tools.bag import BagWriter, DEFAULT_FLUSH_PERIOD_S, MessageDefinitionError
-from agas_tools.bag import json_default, qos_to_dict
+from agas_tools.bag import (
+    BagWriter,
+    DEFAULT_FLUSH_PERIOD_S,
+    json_default,
+    MessageDefinitionError,
+    qos_to_dict,
+)
 from agas_tools.visualization import LANDING_MARKER_NS
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy

@@ -80,31 +80,28 @@ from agas_common.conventions import (
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
 )
-from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
-from agas_common.node_support import StopSignals
+from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns, StopSignals
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_tools.bag import (
     BagReadError,
+    BagWriter,
     DAMAGE_ERRORS,
     definition_difference,
     directory_type_hashes,
     find_graph_topics,
     format_time,
-    parse_definition,
-    parse_run_metadata,
-    RecordStream,
-    resolve_bag_file,
-    summarize,
-)
-from agas_tools.bag import (
-    BagWriter,
     message_definition,
     MessageDefinitionError,
     normalize_type_name,
+    parse_definition,
+    parse_run_metadata,
     qos_to_dict,
+    RecordStream,
+    resolve_bag_file,
     RUN_METADATA_NAME,
+    summarize,
     type_description_hash,
 )
 from agas_tools.dds_profile import with_fastdds_profile

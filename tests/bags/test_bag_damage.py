@@ -9,8 +9,7 @@ import subprocess
 import sys
 
 from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
-from agas_tools.bag import read_messages, RecordStream
-from agas_tools.bag import BagWriter
+from agas_tools.bag import BagWriter, read_messages, RecordStream
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message

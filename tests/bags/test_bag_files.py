@@ -6,12 +6,14 @@ from pathlib import Path
 
 from agas_common.conventions import GRAPH_TOPICS, QOS_COMMAND, QOS_PLAN, qualified, TOPIC_PLAN
 from agas_tools import cli
-from agas_tools.bag import has_summary, read_messages, scan
 from agas_tools.bag import (
     BagWriter,
+    has_summary,
     message_definition,
     normalize_type_name,
     qos_to_dict,
+    read_messages,
+    scan,
     written_dependencies,
 )
 from ament_index_python.packages import get_package_share_directory

@@ -115,7 +115,8 @@ def test_canopy_fit_of_a_bag_without_a_descent_is_a_one_line_error(
 
 def test_a_flight_bag_without_a_plan_is_plotted_from_its_fixes(tmp_path: Path) -> None:
     """Ground track and altitude from the NavSatFix topic, found by type; time since the
-    first fix; heights above the last fix (the load at rest)."""
+    first fix; heights above the last fix (the load at rest).
+    """
     log = flight_log(np.random.default_rng(5))
     bag = write_flight_bag(tmp_path / 'flight.mcap', log, ORIGIN)
     drop = load_drop(bag)
@@ -135,7 +136,8 @@ def test_a_flight_bag_without_a_plan_is_plotted_from_its_fixes(tmp_path: Path) -
 def test_a_replayed_flight_with_its_plan_has_one_time_base_since_release(
         tmp_path: Path) -> None:
     """Plan and fixes on one axis: the plan from release (0 s), the fixes since the
-    release estimated from them (the last fix at or above the plan's release height)."""
+    release estimated from them (the last fix at or above the plan's release height).
+    """
     log = flight_log(np.random.default_rng(6))
     bag = write_flight_bag(tmp_path / 'flight.mcap', log, ORIGIN, plan_record=staged_record())
     drop = load_drop(bag)
@@ -176,7 +178,8 @@ def test_a_staged_plan_file_keeps_its_main_activation_height(tmp_path: Path) -> 
 def test_agas_plan_takes_a_descent_file_and_refuses_a_bad_canopy_file(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """agas plan --descent: the staged plan and where the main opens; a bad canopy file is
-    one line naming the key, exit 2."""
+    one line naming the key, exit 2.
+    """
     (tmp_path / 'forecast.sounding').write_text('0 3 250\n1000 6 260\n6000 15 280\n')
     (tmp_path / 'drogue.yaml').write_text('nominal_diameter_m: 2.0\ndescent_rate_m_s: 30\n'
                                           'at_air_density_kg_m3: 1.225\nsuspended_mass_kg: 137\n')
@@ -194,5 +197,5 @@ def test_agas_plan_takes_a_descent_file_and_refuses_a_bad_canopy_file(
     assert cli.main([*common, '--canopy', str(tmp_path / 'bad.yaml'),
                      '--out', str(tmp_path / 'bad.json')]) == 2
     err = capsys.readouterr().err
-    assert "--canopy: " in err and "key 'drag_coefficient' is missing" in err
+    assert '--canopy: ' in err and "key 'drag_coefficient' is missing" in err
     assert len(err.strip().splitlines()) == 1

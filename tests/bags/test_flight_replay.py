@@ -10,8 +10,8 @@ and the guidance's defaults. The replayed commands and statuses (read back from
   5,500 m, drogue at ~30 m/s, main at 275 m, ~5 m/s, then 2 minutes on the ground here:
   the replay costs a round trip per fix; tests/graph/test_flight_phases.py flies the 10
   minutes through `agas fly`): SAFE, ARMED, GUIDING, LANDED in that order; zero inputs
-  before the main and none after touchdown, at most the budget in between; no riser released outside
-  GUIDING; the far-from-plan fault on the ground at the airfield;
+  before the main and none after touchdown, at most the budget in between; no riser
+  released outside GUIDING; the far-from-plan fault on the ground at the airfield;
 * the 1 Hz single-stage drop from 1,200 m: SAFE, GUIDING within seconds, LANDED.
 """
 
@@ -29,11 +29,10 @@ from agas_guidance.plan_messages import write_plan_file
 from agas_msgs.msg import GuidanceStatus
 import numpy as np
 import pytest
-
 from support.bags import read_with_mcap, stamp_of
 from support.synthetic_flight import (
-    FIX_TOPIC,
     five_hz_drop,
+    FIX_TOPIC,
     HEADING_TOPIC,
     main_canopy_plan,
     SHORT_FIVE_HZ,

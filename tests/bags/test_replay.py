@@ -288,7 +288,8 @@ def test_a_flight_bag_on_the_drivers_own_topics_and_heading_types_replays_the_sa
         sitl_drop, tmp_path, form):
     """A real flight's bag: the GPS and compass drivers' topics, an AHRS Imu or a MAVROS
     Float64 heading. The replay finds or is told the topics, feeds the guidance that form,
-    and it decides as the graph did on the same data."""
+    and it decides as the graph did on the same data.
+    """
     fix_topic, heading_topic, heading_type = DRIVER_TOPICS[form]
     plan_file, flight = tmp_path / 'plan.json', tmp_path / 'flight.mcap'
     _write_driver_bag(sitl_drop.bag, flight, form, FIX_DELAY_NS, plan_file)
@@ -355,7 +356,8 @@ def test_a_float64_heading_logged_after_the_fix_of_its_tick_is_taken_at_that_tic
         sitl_drop, tmp_path):
     """A Float64 heading has no stamp: the node stamps it with its clock. The replay lets
     the node take it before the next /clock tick, so no two get the same stamp (which the
-    node would refuse as out of order); only the very first fix comes before any heading."""
+    node would refuse as out of order); only the very first fix comes before any heading.
+    """
     plan_file, flight = tmp_path / 'plan.json', tmp_path / 'same_tick.mcap'
     _write_driver_bag(sitl_drop.bag, flight, 'compass_hdg', 0, plan_file)
     code, stdout, stderr = replay(flight, '--plan', plan_file)

@@ -17,8 +17,7 @@ import subprocess
 import sys
 
 from agas_common.conventions import TOPIC_STATUS
-from agas_tools.bag import parse_run_metadata
-from agas_tools.bag import RUN_METADATA_NAME
+from agas_tools.bag import parse_run_metadata, RUN_METADATA_NAME
 from agas_tools.processes import ManagedProcess
 from mcap.reader import make_reader
 import pytest

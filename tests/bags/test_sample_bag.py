@@ -10,10 +10,23 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from agas_common.conventions import qualified, RECORDED_TOPICS, TOPIC_PLAN, TOPIC_TRUTH
-from agas_common.conventions import TOPIC_FIX, TOPIC_HEADING, TOPIC_RISER_COMMAND, TOPIC_STATUS
-from agas_tools.bag import drop_outcome, load_drop, parse_run_metadata, summarize
-from agas_tools.bag import RUN_METADATA_NAME
+from agas_common.conventions import (
+    qualified,
+    RECORDED_TOPICS,
+    TOPIC_FIX,
+    TOPIC_HEADING,
+    TOPIC_PLAN,
+    TOPIC_RISER_COMMAND,
+    TOPIC_STATUS,
+    TOPIC_TRUTH,
+)
+from agas_tools.bag import (
+    drop_outcome,
+    load_drop,
+    parse_run_metadata,
+    RUN_METADATA_NAME,
+    summarize,
+)
 from mcap.reader import make_reader
 import pytest
 from rclpy.serialization import deserialize_message

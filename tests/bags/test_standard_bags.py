@@ -16,8 +16,13 @@ import sys
 from typing import Callable
 
 from agas_tools import cli
-from agas_tools.bag import definition_difference, parse_definition, resolve_bag_file
-from agas_tools.bag import message_definition, type_description_hash
+from agas_tools.bag import (
+    definition_difference,
+    message_definition,
+    parse_definition,
+    resolve_bag_file,
+    type_description_hash,
+)
 from agas_tools.replay import _check_schema, ReplayError
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter

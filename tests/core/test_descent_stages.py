@@ -10,26 +10,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-import pytest
 from agas_guidance.descent import (
     Descent,
     DescentFileError,
     DescentStage,
     load_descent_file,
 )
-from agas_guidance.planner import Plan, make_plans, make_staged_plans
+from agas_guidance.planner import make_plans, make_staged_plans, Plan
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import (
     C9,
-    G12,
-    CanopyFileError,
     canopy_from_mapping,
+    CanopyFileError,
+    G12,
     load_canopy,
     load_canopy_file,
 )
 from agas_sim_plant.wind import WindProfile
+import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
+import pytest
 
 WIND = WindProfile(np.array([0.0, 1000.0, 3000.0, 6000.0]),
                    np.array([[[3.0, 1.0], [6.0, 2.0], [10.0, 0.0], [15.0, -3.0]]]))

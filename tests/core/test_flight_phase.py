@@ -20,7 +20,6 @@ from agas_guidance.guidance_law import GuidanceMode, GuidanceParams
 from agas_guidance.scenario import draw_scenario
 import numpy as np
 import pytest
-
 from support.synthetic_flight import (
     five_hz_drop,
     main_canopy_plan,

@@ -21,10 +21,6 @@ import os
 from pathlib import Path
 import re
 
-import numpy as np
-from numpy.testing import assert_array_equal
-import pytest
-
 from agas_guidance import persistence
 from agas_guidance.data_checks import (
     check_plan,
@@ -54,6 +50,9 @@ from agas_guidance.persistence import (
 )
 from agas_guidance.planner import Plan, plan_from_dict, plan_to_dict
 from agas_sensors.geodesy import GeoOrigin
+import numpy as np
+from numpy.testing import assert_array_equal
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 ORIGIN = GeoOrigin()

@@ -14,10 +14,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
-
 from agas_guidance.data_checks import (
     check_plan,
     DataCheckParams,
@@ -35,6 +31,9 @@ from agas_guidance.guidance_law import (
     GuidanceState,
 )
 from agas_guidance.planner import Plan, plan_to_dict
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
 
 EXAMPLES = 200
 

@@ -21,10 +21,10 @@ from pathlib import Path
 from agas_guidance.batch import fly, plan_scenarios
 from agas_guidance.controller import GuidanceController
 from agas_guidance.guidance_law import (
+    guidance_step,
     GuidanceMode,
     GuidanceParams,
     GuidanceState,
-    guidance_step,
 )
 from agas_guidance.laws import available_laws, get_law, law_version, LawError, Observation
 from agas_guidance.laws.base import Law, make_decision

@@ -9,12 +9,11 @@ from __future__ import annotations
 import csv
 import json
 
+from agas_guidance.batch import fly
+from agas_guidance.scenario import draw_scenario, drop_seeds, ScenarioConfig
+from agas_tools.cli import main as agas
 import numpy as np
 import pytest
-
-from agas_guidance.batch import fly
-from agas_guidance.scenario import ScenarioConfig, draw_scenario, drop_seeds
-from agas_tools.cli import main as agas
 
 
 @pytest.fixture(scope='module')

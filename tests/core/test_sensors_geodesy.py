@@ -5,7 +5,6 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-
 ORIGINS = [GeoOrigin(), GeoOrigin(-45.0, 170.0, 0.0), GeoOrigin(70.0, 179.99, 2500.0)]
 
 

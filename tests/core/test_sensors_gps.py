@@ -17,7 +17,6 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 import scipy.signal
 
-
 RUN_400_S = 400  # samples at 1 Hz: the matching window of the SA-on model
 N_RUNS = 40
 

@@ -36,11 +36,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from support.ros import RosSandbox, wait_for
 from support.synthetic_flight import (
-    FIX_TOPIC,
     five_hz_drop,
+    FIX_TOPIC,
     HEADING_TOPIC,
     main_canopy_plan,
     SHORT_FIVE_HZ,

@@ -25,7 +25,6 @@ from agas_tools.processes import pid_alive
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-
 from support.ros import RosSandbox, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -42,7 +42,6 @@ from agas_tools.sitl import (
 )
 import rclpy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
-
 from support.graph import GraphListener, MESSAGE_CLASSES
 from support.ros import wait_for
 from support.samples import fields_of

@@ -39,7 +39,6 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import NavSatFix, NavSatStatus
-
 from support.ros import wait_for
 
 PERIOD_NS = 1_000_000_000

@@ -58,7 +58,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
-
 from support.ros import RosSandbox, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]

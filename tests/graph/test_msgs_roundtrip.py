@@ -6,9 +6,8 @@ from pathlib import Path
 
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from support.ros import wait_for
-from support.samples import SAMPLES, fields_of
+from support.samples import fields_of, SAMPLES
 
 SUPPORT = Path(__file__).resolve().parents[1] / 'support'
 

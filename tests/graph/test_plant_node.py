@@ -23,7 +23,6 @@ from agas_sim_plant.wind import load_sounding, write_sounding
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-
 from support.ros import wait_for
 
 PERIOD_NS = 1_000_000_000

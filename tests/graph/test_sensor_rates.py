@@ -18,7 +18,6 @@ from agas_guidance.scenario import draw_scenario
 from agas_tools.processes import pid_alive
 import numpy as np
 import pytest
-
 from support.graph import SitlProcess
 
 SEED = 1

@@ -25,7 +25,6 @@ from agas_tools.bag import drop_outcome, load_drop, summarize
 from agas_tools.processes import pid_alive
 import numpy as np
 import pytest
-
 from support.graph import SitlProcess
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,7 +49,8 @@ def _letters(released: np.ndarray) -> str:
 @pytest.mark.parametrize(('law', 'seed'), EQUIVALENCE_CASES)
 def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, tmp_path: Path) -> None:
     """Same seed and law: same landing point, inputs and per-step riser commands as
-    batch.fly."""
+    batch.fly.
+    """
     result_file = tmp_path / 'result.json'
     sitl = SitlProcess('--seed', str(seed), '--law', law, '--json', str(result_file),
                        '--run-dir', str(tmp_path / 'run'), cwd=tmp_path)

@@ -16,10 +16,8 @@ from agas_guidance.batch import fly
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
 from agas_guidance.study_config import load_config
-from agas_tools.bag import parse_run_metadata, summarize
-from agas_tools.bag import RUN_METADATA_NAME
+from agas_tools.bag import parse_run_metadata, RUN_METADATA_NAME, summarize
 import numpy as np
-
 from support.graph import SitlProcess
 
 CONFIG = """\

@@ -52,7 +52,8 @@ class Sent:
 
 def read_sent_log(path: Path) -> tuple[list[Sent], bool]:
     """Read the fake drop's log: the messages sent, and whether it finished its steps."""
-    sent, done = [], False
+    sent: list[Sent] = []
+    done = False
     if not path.exists():
         return sent, done
     for line in path.read_text().splitlines():

@@ -6,8 +6,9 @@ Run as a separate process by ``tests/graph/test_flight_phases.py``::
         --log sent.jsonl [--arm-at-s 10] [--arm-topic /agas/guidance/arm]
 
 The log is :mod:`support.synthetic_flight` (``five_hz``: :data:`SHORT_FIVE_HZ`, or
-``single_stage``, from ``--seed``). For each fix ``k`` it publishes ``/clock`` = the heading's time, the
-``std_msgs/Float64`` heading on ``/mavros/global_position/compass_hdg``, ``/clock`` = the
+``single_stage``, from ``--seed``). For each fix ``k`` it publishes ``/clock`` = the
+heading's time, the ``std_msgs/Float64`` heading on
+``/mavros/global_position/compass_hdg``, ``/clock`` = the
 fix's stamp and the ``sensor_msgs/NavSatFix`` on ``/gnss/fix`` (its wall-clock stamp, its
 covariance), at most ``--speed`` log seconds per wall second, and after each fix waits
 for the guidance's ``GuidanceStatus`` stamped with it on ``--status-topic`` (or one
@@ -16,7 +17,8 @@ ahead of it, at the start) (the
 guidance runs on this /clock, ``agas fly --use-sim-time``, so it sees the flight at the
 flight's own pace however fast the machine is). ``--arm-at-s T``: a ``std_msgs/Bool`` true on
 ``--arm-topic`` at log time ``T`` after the first fix (the flight stack's static-line
-switch). Every QoS is reliable. Each fix sent is logged as a JSON line ``{"k", "stamp_ns"}``, the end as
+switch). Every QoS is reliable. Each fix sent is logged as a JSON line
+``{"k", "stamp_ns"}``, the end as
 ``{"event": "done"}``. Exit 0 when done, 3 if the subscribers do not match in 30 s, 4 if
 a fix is not answered within 30 s.
 """
@@ -41,8 +43,8 @@ from std_msgs.msg import Bool, Float64
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from support.synthetic_flight import (  # noqa: E402
-    FIX_TOPIC,
     five_hz_drop,
+    FIX_TOPIC,
     HEADING_TOPIC,
     navsatfix,
     SHORT_FIVE_HZ,

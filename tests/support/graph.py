@@ -13,8 +13,7 @@ import threading
 import time
 from typing import Any
 
-from agas_common.conventions import GRAPH_TOPICS, listening_qos, NAMESPACE, qualified
-from agas_common.conventions import TOPIC_PLAN
+from agas_common.conventions import GRAPH_TOPICS, listening_qos, NAMESPACE, qualified, TOPIC_PLAN
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCommand
 from geometry_msgs.msg import QuaternionStamped
 from rclpy.node import Node

@@ -6,7 +6,6 @@ Run as a separate process by tests/graph/test_msgs_roundtrip.py.
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from support.samples import SAMPLES
 
 

@@ -7,20 +7,19 @@ end of the test, and the test checks that the pid is gone.
 
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 from typing import Callable, Iterator
 
-import pytest
-
 from agas_tools.processes import (
-    ManagedProcess,
     acquire_domain_id,
     isolated_ros_env,
+    ManagedProcess,
     pid_alive,
     ros_environ,
 )
+import pytest
 
 
 class RosSandbox:

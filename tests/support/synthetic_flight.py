@@ -289,12 +289,11 @@ def main_canopy_plan(flight: SyntheticFlight, plan_height_m: float | None = None
 
 def write_flight_bag(path: Path, flight: SyntheticFlight) -> None:
     """Write the log as a flight's MCAP bag on the drivers' topics (see the docstring)."""
+    from agas_common.node_support import ns_to_stamp
     from agas_tools.bag import BagWriter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import NavSatFix, NavSatStatus
     from std_msgs.msg import Float64
-
-    from agas_common.node_support import ns_to_stamp
 
     with BagWriter(path) as writer:
         fix_ch = writer.add_topic(FIX_TOPIC, 'sensor_msgs/msg/NavSatFix')

@@ -174,10 +174,12 @@ def make_decision(released: BoolArray, mode: ArrayLike, inputs_used: ArrayLike,
         diagnostics={k: np.asarray(v) for k, v in (diagnostics or {}).items()})
 
 
-def count_inputs(previous: BoolArray, command: BoolArray, inputs_used: ArrayLike) -> NDArray:
+def count_inputs(previous: BoolArray, command: BoolArray, inputs_used: ArrayLike
+                 ) -> NDArray[np.int64]:
     """Return ``inputs_used`` + the risers going pressurized -> released by a command."""
-    return (np.asarray(inputs_used, dtype=np.int64)
-            + np.sum(command & ~previous, axis=1)).astype(np.int64)
+    counted: NDArray[np.int64] = (np.asarray(inputs_used, dtype=np.int64)
+                                  + np.sum(command & ~previous, axis=1)).astype(np.int64)
+    return counted
 
 
 def _convert(law_name: str, key: str, value: Any, default: Any) -> Any:

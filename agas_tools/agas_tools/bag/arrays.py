@@ -35,7 +35,6 @@ from agas_tools.bag.writer import RUN_METADATA_NAME
 import numpy as np
 from numpy.typing import NDArray
 
-
 FloatArray = NDArray[np.float64]
 
 

@@ -17,7 +17,6 @@ from typing import Any
 from agas_tools.bag.errors import MessageDefinitionError
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 
-
 DEFINITION_SEPARATOR = '=' * 80
 
 
@@ -225,7 +224,9 @@ def definition_difference(type_name: str, recorded: Mapping[str, Any],
         for index in range(max(len(rec_fields), len(ins_fields))):
             rec = rec_fields[index] if index < len(rec_fields) else None
             ins = ins_fields[index] if index < len(ins_fields) else None
-            where = path + (rec or ins)[0]
+            named = rec or ins
+            assert named is not None  # index < the longer of the two
+            where = path + named[0]
             if rec is None or ins is None or rec[0] != ins[0] \
                     or _type_text(rec[1]) != _type_text(ins[1]):
                 said = (f"'{_type_text(rec[1])} {rec[0]}'" if rec else 'nothing')

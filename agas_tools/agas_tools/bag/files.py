@@ -9,7 +9,6 @@ from typing import Any, BinaryIO
 from agas_tools.bag.errors import BagReadError
 import yaml
 
-
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 """The eight bytes every MCAP file starts and ends with."""
 

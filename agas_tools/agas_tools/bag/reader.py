@@ -28,7 +28,6 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap_ros2.decoder import DecoderFactory
 
-
 _FOOTER_BYTES = 9 + 8 + 8 + 4
 
 
@@ -110,12 +109,12 @@ class MessageStream:
         for record in records:
             if not isinstance(record, Message):
                 continue
-            channel = records.bag.channels.get(record.channel_id)
-            if channel is None or (self.topics is not None and channel.topic not in self.topics):
+            defined = records.bag.channels.get(record.channel_id)
+            if defined is None or (self.topics is not None and defined.topic not in self.topics):
                 continue
-            schema = records.bag.schemas.get(channel.schema_id)
+            schema = records.bag.schemas.get(defined.schema_id)
             if record.channel_id not in decoders:
-                decoders[record.channel_id] = factory.decoder_for(channel.message_encoding,
+                decoders[record.channel_id] = factory.decoder_for(defined.message_encoding,
                                                                   schema)
             decoder = decoders[record.channel_id]
             if decoder is None:
@@ -124,7 +123,7 @@ class MessageStream:
                 message = decoder(record.data)
             except DAMAGE_ERRORS:
                 continue  # a message whose bytes do not decode: counted as lost below
-            yield BagMessage(channel.topic, schema.name if schema else '', record.log_time,
+            yield BagMessage(defined.topic, schema.name if schema else '', record.log_time,
                              record.publish_time, message)
         self.error = records.bag.error
 
@@ -214,8 +213,9 @@ def _summarize_indexed(path: Path) -> BagSummary:
 
 def _summarize_scan(path: Path) -> BagSummary:
     stream = RecordStream(path)
-    counts = {}
-    start = end = None
+    counts: dict[int, int] = {}
+    start: int | None = None
+    end: int | None = None
     for record in stream:
         if isinstance(record, Message):
             counts[record.channel_id] = counts.get(record.channel_id, 0) + 1

@@ -26,7 +26,6 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 
-
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL = (Opcode.HEADER, Opcode.FOOTER, Opcode.SCHEMA,
                                                    Opcode.CHANNEL)
 _OP_MESSAGE, _OP_CHUNK, _OP_METADATA, _OP_DATA_END = (Opcode.MESSAGE, Opcode.CHUNK,

@@ -5,7 +5,6 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from typing import Any
 
-
 WALL_CLOCK_MIN_NS = 946_684_800 * 1_000_000_000
 """2000-01-01 UTC: earlier times are sim time (seconds since release)."""
 

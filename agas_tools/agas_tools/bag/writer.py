@@ -45,7 +45,6 @@ from agas_tools.bag.definitions import message_definition, type_description_hash
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, Writer
 import yaml
 
-
 PROFILE = 'ros2'
 
 

@@ -95,11 +95,11 @@ def format_outcome(outcome: DropOutcome | None) -> list[str]:
     if outcome is None:
         return ['outcome:    no drop streams (truth, riser commands, status) in the bag']
     lines = []
-    if outcome.landed:
+    if outcome.landed and outcome.landing_en_m is not None:
         east, north = outcome.landing_en_m
         lines.append(f'landed:     t = {outcome.landing_t_s:.3f} s at east {east:.2f} m, '
                      f'north {north:.2f} m')
-        if outcome.miss_m is not None:
+        if outcome.miss_m is not None and outcome.target_en_m is not None:
             te, tn = outcome.target_en_m
             lines.append(f'miss:       {outcome.miss_m:.2f} m from the target '
                          f'(east {te:.2f} m, north {tn:.2f} m)')
@@ -164,11 +164,12 @@ def run_recover(args: argparse.Namespace) -> int:
               f'{bag.file_bytes} bytes unusable; reading resumed after each:')
         for span in bag.damage:
             print(f'  {span.describe()}')
-    span = ''
+    time_span = ''
     if writer.start_ns is not None and writer.end_ns is not None:
-        span = (f', log time {format_time(writer.start_ns)} .. {format_time(writer.end_ns)}'
-                f' ({(writer.end_ns - writer.start_ns) / _NS_PER_S:.3f} s)')
-    print(f'recovered {writer.message_count} messages on {len(writer.topics)} topics{span}')
+        time_span = (f', log time {format_time(writer.start_ns)} .. {format_time(writer.end_ns)}'
+                     f' ({(writer.end_ns - writer.start_ns) / _NS_PER_S:.3f} s)')
+    print(f'recovered {writer.message_count} messages on {len(writer.topics)} topics'
+          f'{time_span}')
     if orphans:
         print(f'skipped {orphans} messages of channels whose definition was lost')
     print(f'wrote {args.output}')

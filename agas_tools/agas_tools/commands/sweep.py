@@ -37,10 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``agas sweep``."""
-    from tqdm import tqdm
-
     from agas_guidance.scenario import check_seed
     from agas_tools.sweep import grid, run_sweep, table, Vary, write_outputs
+    from tqdm import tqdm
 
     try:
         check_seed(args.seed)
