@@ -1,6 +1,6 @@
 """Acceptance benchmark of the wind_ipp law against the paper's (prints its figures).
 
-Issue 11, item 5: under the paper's conditions (default ScenarioConfig, gas budget
+Acceptance: under the paper's conditions (default ScenarioConfig, gas budget
 enforced), 600 paired drops for each of seeds 1, 2 and 3: the new law's CEP <= 50 m and
 no drop over 25 inputs. Prints, per seed, the paired table (CEP with its 95 % bootstrap
 CI, mean and p90 miss, inputs mean / max) and the new law's figures by forecast-age bin

@@ -1,6 +1,6 @@
 """Benchmark: 600 Monte Carlo drops vectorized vs one at a time (prints its figures).
 
-Goal (issue 4): 600 drops in under 10 s wall on the 2-core machine. Run:
+Goal: 600 drops in under 10 s wall on the 2-core machine. Run:
     source scripts/env.sh && python benchmarks/bench_montecarlo.py [--runs 600] [--single 20]
 """
 

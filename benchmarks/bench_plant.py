@@ -15,7 +15,7 @@ import time
 
 from agas_sim_plant.canopy import C9
 from agas_sim_plant.dynamics import draw_turn_rate_deg_s
-from agas_sim_plant.plant import Plant, simulate_uncontrolled
+from agas_sim_plant.plant import Plant
 from agas_sim_plant.wind import random_profiles, WindProfile
 import numpy as np
 
@@ -59,11 +59,6 @@ def main(n_batch: int = 1000, n_single: int = 20) -> None:
         assert np.array_equal(alone.state.landing_enu_m[0], batch.state.landing_enu_m[i])
     single_s = time.perf_counter() - began
 
-    began = time.perf_counter()
-    for i in range(n_single):
-        simulate_uncontrolled(C9, wind.row(i), start[i], sample_period_s=CONTROL_PERIOD_S)
-    planner_s = time.perf_counter() - began
-
     per_batch_ms = 1e3 * batch_s / n_batch
     per_single_ms = 1e3 * single_s / n_single
     steps = int(round(batch.state.landing_t_s.max() / batch.dt_s))
@@ -73,8 +68,6 @@ def main(n_batch: int = 1000, n_single: int = 20) -> None:
     print(f'one at a time ({n_single} drops): {single_s:.3f} s, {per_single_ms:.3f} ms per drop '
           '(landings identical to the batch)')
     print(f'speed-up per drop: {per_single_ms / per_batch_ms:.0f}x (goal >= 50x)')
-    print(f'simulate_uncontrolled (planner, 1-s samples): {1e3 * planner_s / n_single:.1f} ms '
-          'per trajectory')
 
 
 if __name__ == '__main__':

@@ -1,6 +1,6 @@
 """Benchmark: the 600-drop study and `agas drop`, the old code and this one side by side.
 
-Issue 14, item 1: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
+Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 600 drops, `agas drop` <= 0.5 s wall as a whole process. Prints, in one run:
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs

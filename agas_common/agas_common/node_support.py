@@ -22,8 +22,7 @@ little rclpy plumbing they have in common so that each node file is only its mes
 * :class:`StopSignals`: SIGINT and SIGTERM as a stop request honoured between callbacks.
   rclpy's own handler lets Python raise ``KeyboardInterrupt`` wherever the main thread
   is; inside ``take_message`` pybind11 turns that into ``RuntimeError: Unable to convert
-  call argument '0' to Python object`` and the node dies with exit code 1 and a traceback
-  (seen here on one stop of the guidance in five runs of one graph test).
+  call argument '0' to Python object`` and the node dies with exit code 1 and a traceback.
 """
 
 from __future__ import annotations

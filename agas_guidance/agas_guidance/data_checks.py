@@ -1,5 +1,5 @@
 """
-Checks that let the guidance run on real sensor data (issue 7).
+Checks that let the guidance run on real sensor data.
 
 Rules, in one place:
 

@@ -2,9 +2,9 @@
 The batch plant: N drops stepped together under a held riser command.
 
 Every drop is a row; the Monte Carlo engine, the plant node and the planner all
-use :class:`Plant` (the planner through :func:`simulate_uncontrolled`), so a
-trajectory planned in a wind and an uncontrolled drop flown in the same wind
-from the same start agree exactly, and a node-graph drop equals a batch drop.
+use :class:`Plant`, so a trajectory planned in a wind and an uncontrolled drop
+flown in the same wind from the same start agree exactly, and a node-graph drop
+equals a batch drop.
 
 Time stepping (``ARCHITECTURE.md``): fixed RK4 steps of ``dt_s``; ``step``
 advances by a whole number of steps with the command held; a drop whose
@@ -37,7 +37,7 @@ from .dynamics import heading_at_deg, PointMassConstants
 from .stepping import advance_drops
 from .wind import WindProfile
 
-__all__ = ['Plant', 'PlantState', 'Trajectory', 'simulate_uncontrolled']
+__all__ = ['Plant', 'PlantState']
 
 FloatArray = NDArray[np.float64]
 
@@ -94,52 +94,6 @@ class PlantState:
     landed: NDArray[np.bool_]
     landing_enu_m: FloatArray
     landing_t_s: FloatArray
-
-
-@dataclass(frozen=True, eq=False)
-class Trajectory:
-    """
-    A sampled trajectory from release to touchdown.
-
-    Attributes
-    ----------
-    t_s
-        Shape (M,): sample times [s], from 0; the last is the
-        interpolated touchdown time.
-    pos_enu_m
-        Shape (M, 3): positions (east, north, up) [m]; the last has
-        up = 0 exactly.
-    vel_enu_m_s
-        Shape (M, 3): ground velocities [m/s].
-
-    """
-
-    t_s: FloatArray
-    pos_enu_m: FloatArray
-    vel_enu_m_s: FloatArray
-
-    def horizontal_at_altitude(self, altitude_m: ArrayLike) -> FloatArray:
-        """
-        Planned horizontal position at an altitude (the guidance reference).
-
-        Parameters
-        ----------
-        altitude_m
-            Height above ground [m], any shape ``S``. Outside the
-            trajectory's range the end points hold.
-
-        Returns
-        -------
-        Shape ``S + (2,)``: (east, north) [m], interpolated linearly in
-        altitude between samples (the altitude decreases monotonically
-        along a descent).
-
-        """
-        h = np.asarray(altitude_m, dtype=np.float64)
-        up = self.pos_enu_m[::-1, 2]
-        east = np.interp(h, up, self.pos_enu_m[::-1, 0])
-        north = np.interp(h, up, self.pos_enu_m[::-1, 1])
-        return np.stack([east, north], axis=-1)
 
 
 def _as_rows(value: ArrayLike, n: int, width: int | None, name: str) -> FloatArray:
@@ -461,91 +415,3 @@ class Plant:
         self._landing_t_s[hit] = landing_t_s[landed]
         self._landing_enu_m[hit] = state[0:2, landed].T
         return trace[:, :steps_flown], drops, drop_steps
-
-
-def simulate_uncontrolled(canopy: CanopyParams, wind: WindProfile, start_pos_enu_m: ArrayLike,
-                          initial_heading_deg: float = 0.0, dt_s: float = 0.05,
-                          ground_msl_m: float = 0.0, sample_period_s: float | None = None,
-                          initial_vel_enu_m_s: ArrayLike | None = None,
-                          max_duration_s: float = 86400.0) -> Trajectory:
-    """
-    Fly one uncontrolled drop to the ground (the planner's reference trajectory).
-
-    Uses :class:`Plant` with one drop, no riser released and no turn, so it
-    is identical, to the bit, to an uncontrolled drop flown by a
-    :class:`Plant` from the same start in the same wind with the same
-    ``dt_s`` and ``ground_msl_m``.
-
-    Parameters
-    ----------
-    canopy
-        Canopy parameter set.
-    wind
-        Wind profile with one row (e.g. the forecast).
-    start_pos_enu_m
-        Shape (3,): release point (east, north, height above
-        ground) [m].
-    initial_heading_deg
-        Heading of riser A [deg] (no effect on an
-        uncontrolled drop; kept for the record).
-    dt_s
-        Integration step [s].
-    ground_msl_m
-        Ground altitude above mean sea level [m].
-    sample_period_s
-        Sampling period [s], a whole multiple of ``dt_s``;
-        ``None`` samples every step.
-    initial_vel_enu_m_s
-        Shape (3,) release velocity [m/s]; default as
-        :class:`Plant`.
-    max_duration_s
-        Give up after this flight time [s].
-
-    Returns
-    -------
-    Samples at 0, T, 2T, ... and at the interpolated touchdown (last).
-
-    Raises
-    ------
-    ValueError
-        If the wind has more than one row or the sample period is
-        not a whole multiple of ``dt_s``.
-    RuntimeError
-        If the drop has not landed after ``max_duration_s``.
-
-    """
-    if wind.n_drops != 1:
-        raise ValueError(f'simulate_uncontrolled needs a one-row wind, got {wind.n_drops} rows')
-    start = np.asarray(start_pos_enu_m, dtype=np.float64).reshape(1, 3)
-    velocity = (None if initial_vel_enu_m_s is None
-                else np.asarray(initial_vel_enu_m_s, dtype=np.float64).reshape(1, 3))
-    plant = Plant(canopy, wind, start, [initial_heading_deg], [0.0], dt_s=dt_s,
-                  ground_msl_m=ground_msl_m, initial_vel_enu_m_s=velocity)
-    every = 1 if sample_period_s is None else plant.steps_in(sample_period_s)
-    if every < 1:
-        raise ValueError('sample_period_s must be positive')
-    times: list[float] = [0.0]
-    states: list[FloatArray] = [plant._state[:, 0].copy()]
-    count = 0
-    command = np.zeros((1, 4), dtype=bool)
-    max_steps = int(math.ceil(max_duration_s / plant.dt_s))
-    chunk = max(every, 1) * max(1, 2000 // every)
-    while not plant.all_landed:
-        if count >= max_steps:
-            raise RuntimeError(f'drop not landed after {max_duration_s} s')
-        trace, _, drop_steps = plant._advance(command, min(chunk, max_steps - count),
-                                              trace_rows=6)
-        flown = int(drop_steps[0])
-        # Every ``every``-th step of the flight, while the drop is still in the air.
-        for s in range(flown - 1 if plant.all_landed else flown):
-            if (count + s + 1) % every == 0:
-                times.append((count + s + 1) * plant.dt_s)
-                states.append(trace[0, s].copy())
-        count += flown
-    final = plant._state[:, 0].copy()
-    if plant._landing_t_s[0] > times[-1]:
-        times.append(float(plant._landing_t_s[0]))
-        states.append(final)
-    table = np.asarray(states)
-    return Trajectory(t_s=np.asarray(times), pos_enu_m=table[:, 0:3].copy(),
-                      vel_enu_m_s=table[:, 3:6].copy())

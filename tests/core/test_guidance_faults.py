@@ -1,5 +1,5 @@
 """
-Guidance on real sensor data (issue 7): data checks, fault bits, restart safety.
+Guidance on real sensor data: data checks, fault bits, restart safety.
 
 Facts checked: bad data never releases a riser and names its fault; the first good data
 afterwards is usable again and the fault clears by itself; a single outlier never moves

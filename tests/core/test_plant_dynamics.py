@@ -14,7 +14,7 @@ from agas_sim_plant.dynamics import (
     enu_to_body,
     heading_at_deg,
 )
-from agas_sim_plant.plant import Plant, simulate_uncontrolled
+from agas_sim_plant.plant import Plant
 from agas_sim_plant.wind import random_profiles, WindProfile
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
@@ -150,11 +150,15 @@ def test_drift_with_a_uniform_wind() -> None:
     It lands displaced by wind x time from the still-air landing.
     """
     wind = WindProfile(np.array([0.0, 5000.0]), np.tile([[3.0, -2.0]], (1, 2, 1)))
-    flown = simulate_uncontrolled(C9, wind, [10.0, 20.0, 800.0])
-    still = simulate_uncontrolled(C9, STILL_AIR, [10.0, 20.0, 800.0])
-    assert_allclose(flown.t_s[-1], still.t_s[-1], rtol=1e-12)
-    expected = [10.0 + 3.0 * flown.t_s[-1], 20.0 - 2.0 * flown.t_s[-1]]
-    assert_allclose(flown.pos_enu_m[-1, 0:2], expected, rtol=1e-9)
+    flown = Plant(C9, wind, [[10.0, 20.0, 800.0]], [0.0], [0.0])
+    still = Plant(C9, STILL_AIR, [[10.0, 20.0, 800.0]], [0.0], [0.0])
+    for plant in (flown, still):
+        while not plant.all_landed:
+            plant.step(np.zeros((1, 4), dtype=bool), 1.0)
+    t_s = flown.state.landing_t_s[0]
+    assert_allclose(t_s, still.state.landing_t_s[0], rtol=1e-12)
+    expected = [10.0 + 3.0 * t_s, 20.0 - 2.0 * t_s]
+    assert_allclose(flown.state.landing_enu_m[0], expected, rtol=1e-9)
 
 
 def test_body_enu_rotation_matches_architecture() -> None:
@@ -320,30 +324,3 @@ def test_step_rejects_fractional_durations() -> None:
         plant.step([[False] * 4], -0.05)
     plant.step([[False] * 4], 0.3)            # 6 steps: fine despite 0.3 / 0.05 rounding
     assert_allclose(plant.t_s, 0.3)
-
-
-def test_planned_trajectory_equals_uncontrolled_plant() -> None:
-    """
-    Paper: the reference trajectory uses the same equations of motion.
-
-    simulate_uncontrolled and an uncontrolled Plant in the same wind from the same start
-    agree exactly.
-    """
-    wind = _sheared_wind()
-    start = np.array([-300.0, 120.0, 1000.0])
-    trajectory = simulate_uncontrolled(C9, wind, start, sample_period_s=1.0, ground_msl_m=100.0)
-    plant = Plant(C9, wind, start[np.newaxis], [0.0], [1.8], ground_msl_m=100.0)
-    positions = [plant.state.pos_enu_m[0]]
-    while not plant.all_landed:
-        plant.step([[False] * 4], 1.0)
-        positions.append(plant.state.pos_enu_m[0])
-    assert_array_equal(trajectory.pos_enu_m, np.asarray(positions))
-    assert trajectory.t_s[-1] == plant.state.landing_t_s[0]
-    assert_array_equal(trajectory.t_s[:-1], np.arange(trajectory.t_s.size - 1) * 1.0)
-    assert trajectory.pos_enu_m[-1, 2] == 0.0
-    assert np.all(np.diff(trajectory.pos_enu_m[:, 2]) < 0.0)
-    every_step = simulate_uncontrolled(C9, wind, start, ground_msl_m=100.0)
-    assert_array_equal(every_step.pos_enu_m[::20], trajectory.pos_enu_m[:-1])
-    assert_array_equal(every_step.pos_enu_m[-1], trajectory.pos_enu_m[-1])
-    assert_allclose(trajectory.horizontal_at_altitude(1000.0), start[0:2])
-    assert_allclose(trajectory.horizontal_at_altitude(0.0), trajectory.pos_enu_m[-1, 0:2])

@@ -18,10 +18,10 @@ from agas_sim_plant.actuators import (
     target_glide_body,
 )
 from agas_sim_plant.atmosphere import air_density_kg_m3
-from agas_sim_plant.canopy import C9, G12
+from agas_sim_plant.canopy import C9
 from agas_sim_plant.dynamics import PointMassConstants, rk4_step, state_derivative
-from agas_sim_plant.plant import Plant, simulate_uncontrolled
-from agas_sim_plant.wind import random_profiles, WindProfile
+from agas_sim_plant.plant import Plant
+from agas_sim_plant.wind import random_profiles
 import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
@@ -122,21 +122,3 @@ def test_compiled_plant_equals_numpy_equations(uniform: bool) -> None:
     assert_array_equal(state.landing_t_s, expected[1])
     assert_array_equal(state.response_body, expected[2].T)
     assert_array_equal(state.inputs_used, expected[3])
-
-
-def test_uncontrolled_trace_is_the_plant_flight() -> None:
-    """simulate_uncontrolled samples the compiled plant's own states, ending at touchdown."""
-    wind = WindProfile(np.array([0.0, 400.0, 1000.0]),
-                       np.array([[[2.0, -1.0], [6.0, 3.0], [9.0, 1.0]]]))
-    trajectory = simulate_uncontrolled(G12, wind, [0.0, 0.0, 700.0], dt_s=0.05,
-                                       ground_msl_m=150.0, sample_period_s=1.0)
-    plant = Plant(G12, wind, [[0.0, 0.0, 700.0]], [0.0], [0.0], dt_s=0.05, ground_msl_m=150.0)
-    for k in range(1, trajectory.t_s.size - 1):
-        plant.step(np.zeros((1, 4), dtype=bool), 1.0)
-        assert trajectory.t_s[k] == k * 1.0
-        assert_array_equal(trajectory.pos_enu_m[k], plant.state.pos_enu_m[0])
-    while not plant.all_landed:
-        plant.step(np.zeros((1, 4), dtype=bool), 1.0)
-    assert trajectory.pos_enu_m[-1, 2] == 0.0
-    assert_array_equal(trajectory.pos_enu_m[-1, 0:2], plant.state.landing_enu_m[0])
-    assert trajectory.t_s[-1] == plant.state.landing_t_s[0]

@@ -1,7 +1,7 @@
 r"""A realistic synthetic flight log of a cargo drop, made by the project (seeded).
 
 What a GNSS receiver and a MAVROS-style compass would publish on a real airdrop, built
-from a :class:`numpy.random.Generator`; :func:`five_hz_drop` follows issue 12:
+from a :class:`numpy.random.Generator`; :func:`five_hz_drop` is:
 
 ========================  ==================================================================
 cold start on the ground  at the airfield 50 km west of the target, receiver warming up:
