@@ -1,6 +1,6 @@
 """Acceptance benchmark of the wind_ipp law against the paper's (prints its figures).
 
-Issue 11, item 5: under the paper's conditions (default ScenarioConfig, gas budget
+Acceptance: under the paper's conditions (default ScenarioConfig, gas budget
 enforced), 600 paired drops for each of seeds 1, 2 and 3: the new law's CEP <= 50 m and
 no drop over 25 inputs. Prints, per seed, the paired table (CEP with its 95 % bootstrap
 CI, mean and p90 miss, inputs mean / max) and the new law's figures by forecast-age bin
@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from agas_guidance.guidance_law import GAS_BUDGET_INPUTS
 from agas_tools.compare import format_table, run_comparison
+import numpy as np
 
 CEP_GOAL_M = 50.0
 """The paper's design goal: 50 m CEP."""

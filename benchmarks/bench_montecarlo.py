@@ -1,6 +1,6 @@
 """Benchmark: 600 Monte Carlo drops vectorized vs one at a time (prints its figures).
 
-Goal (issue 4): 600 drops in under 10 s wall on the 2-core machine. Run:
+Goal: 600 drops in under 10 s wall on the 2-core machine. Run:
     source scripts/env.sh && python benchmarks/bench_montecarlo.py [--runs 600] [--single 20]
 """
 
@@ -9,10 +9,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from agas_guidance.batch import fly, plan_scenarios
 from agas_guidance.scenario import draw_scenario, drop_seeds
+import numpy as np
 
 
 def main() -> None:

@@ -26,10 +26,18 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Iterator
+from typing import Any, Iterator
 
-from agas_msgs.conventions import NAMESPACE, qualified, TOPIC_CLOCK, TOPIC_FIX, TOPIC_HEADING
-from agas_msgs.conventions import TOPIC_RISER_COMMAND, TOPIC_STATUS, TOPIC_TRUTH
+from agas_common.conventions import (
+    NAMESPACE,
+    qualified,
+    TOPIC_CLOCK,
+    TOPIC_FIX,
+    TOPIC_HEADING,
+    TOPIC_RISER_COMMAND,
+    TOPIC_STATUS,
+    TOPIC_TRUTH,
+)
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -51,7 +59,7 @@ def busy_core(on: bool) -> Iterator[None]:
             loader.wait()
 
 
-def stamp_s(decoded: object) -> float:
+def stamp_s(decoded: Any) -> float:
     """Header stamp (or Clock value) of a decoded message, s."""
     stamp = decoded.clock if hasattr(decoded, 'clock') else decoded.header.stamp
     return stamp.sec + stamp.nanosec * 1e-9

@@ -35,6 +35,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 MODES = (('processes', ()), ('compose', ('--compose',)))
 WHOLE_GOAL_RTF = 60.0
@@ -48,7 +49,7 @@ def agas_command() -> list[str]:
 
 
 def run_once(seed: int, extra: tuple[str, ...], work: Path, record: bool, index: int
-             ) -> dict[str, float]:
+             ) -> dict[str, Any]:
     """Run `agas sitl` once as a child process; return its figures."""
     result_file = work / f'result-{seed}-{index}.json'
     args = [*agas_command(), 'sitl', '--seed', str(seed), '--json', str(result_file), *extra]

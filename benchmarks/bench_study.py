@@ -1,6 +1,6 @@
 """Benchmark: the 600-drop study and `agas drop`, the old code and this one side by side.
 
-Issue 14, item 1: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
+Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 600 drops, `agas drop` <= 0.5 s wall as a whole process. Prints, in one run:
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs
@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ('agas_sim_plant', 'agas_sensors', 'agas_guidance', 'agas_tools')
 
 # Runs in a subprocess, against whichever tree is first on PYTHONPATH (APIs both have).
-STAGES = r'''
+STAGES = r"""
 import hashlib, json, statistics, sys, time
 import numpy as np
 from agas_guidance.batch import fly, plan_scenarios
@@ -67,7 +67,7 @@ print(json.dumps({
                for k, v in times.items()},
     'digest': digest.hexdigest(),
 }))
-'''
+"""
 
 
 def _env(old_tree: Path | None) -> dict[str, str]:

@@ -34,13 +34,7 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping
 
-from agas_guidance.batch import sensor_periods, sensor_sample_counts
-from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
-from agas_guidance.laws import format_law_params, law_version
-from agas_guidance.model_params import ModelParams
-from agas_guidance.scenario import draw_scenario, DropScenario
-from agas_guidance.study_config import StudyConfig
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     listening_qos,
     NAMESPACE,
     QOS_COMMAND,
@@ -53,9 +47,15 @@ from agas_msgs.conventions import (
     TOPIC_STATUS,
     TOPIC_TRUTH,
 )
-from agas_msgs.dataclass_params import to_mapping
+from agas_common.dataclass_params import to_mapping
+from agas_common.node_support import stamp_to_ns, StopSignals
+from agas_guidance.batch import sensor_periods, sensor_sample_counts
+from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
+from agas_guidance.laws import format_law_params, law_version
+from agas_guidance.model_params import ModelParams
+from agas_guidance.scenario import draw_scenario, DropScenario
+from agas_guidance.study_config import StudyConfig
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCommand
-from agas_msgs.node_support import stamp_to_ns, StopSignals
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
 from agas_tools.dds_profile import with_fastdds_profile
@@ -444,7 +444,7 @@ class SitlSupervisor:
         self.out = out
         self.err = err
         self.processes: list[ManagedProcess] = []
-        self.recorder: ManagedProcess | None = None
+        self.recorder: Any = None  # a ManagedProcess, or a ComposedNode with --compose
         self.period_ns = 0
         self.t0_s = time.monotonic()
         # Ctrl-C / SIGTERM: KeyboardInterrupt, but never inside a spin (see StopSignals).
@@ -482,7 +482,7 @@ class SitlSupervisor:
                 raise SitlFailure(f'node {proc.name} (pid {proc.pid}) died: '
                                   f'{describe_exit(code)}; last log lines:\n{indented}')
 
-    def _wait(self, condition: Callable[[], bool], executor: SingleThreadedExecutor,
+    def _wait(self, condition: Callable[[], bool], executor: Executor,
               timeout_s: float, what: str) -> None:
         """Spin until condition() holds; SitlFailure if a process dies or on timeout."""
         deadline = time.monotonic() + timeout_s
@@ -555,7 +555,7 @@ class SitlSupervisor:
         return result
 
     def _fly(self, run: RunDirectory, env: Mapping[str, str], node: SupervisorNode,
-             executor: SingleThreadedExecutor, result: SitlResult) -> None:
+             executor: Executor, result: SitlResult) -> None:
         opts = self.options
         startup_s = max(STARTUP_TIMEOUT_S, opts.timeout_s)
         self.say(f'ROS domain {env["ROS_DOMAIN_ID"]}, namespace {NAMESPACE}')
@@ -649,7 +649,7 @@ class SitlSupervisor:
         self.say(f'step {truth.step:4d}  t {truth.t_s:6.1f} s  altitude '
                  f'{truth.position_enu_m.z:7.1f} m{mode}')
 
-    def _touchdown(self, node: SupervisorNode, executor: SingleThreadedExecutor,
+    def _touchdown(self, node: SupervisorNode, executor: Executor,
                    target: tuple[float, float], result: SitlResult) -> None:
         assert node.landed is not None
         landed_wall_s = time.monotonic()

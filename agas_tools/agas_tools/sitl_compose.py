@@ -153,7 +153,7 @@ class ComposedSupervisor(SitlSupervisor):
         super().__init__(*args, **kwargs)
         self.composed: list[ComposedNode] = []
         self._context: Context | None = None
-        self._executor: Executor | None = None
+        self._executor: GuardedExecutor | None = None
         self._logs: Path | None = None
         self._saved_log_dir: str | None = None
 

@@ -8,9 +8,8 @@ import struct
 import subprocess
 import sys
 
-from agas_msgs.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
-from agas_tools.bag_reader import read_messages, RecordStream
-from agas_tools.bag_writer import BagWriter
+from agas_common.conventions import GRAPH_TOPICS, qualified, TOPIC_PLAN
+from agas_tools.bag import BagWriter, read_messages, RecordStream
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message

@@ -1,5 +1,5 @@
 """
-Guidance on real sensor data (issue 7): data checks, fault bits, restart safety.
+Guidance on real sensor data: data checks, fault bits, restart safety.
 
 Facts checked: bad data never releases a riser and names its fault; the first good data
 afterwards is usable again and the fault clears by itself; a single outlier never moves
@@ -20,10 +20,6 @@ import math
 import os
 from pathlib import Path
 import re
-
-import numpy as np
-from numpy.testing import assert_array_equal
-import pytest
 
 from agas_guidance import persistence
 from agas_guidance.data_checks import (
@@ -54,6 +50,9 @@ from agas_guidance.persistence import (
 )
 from agas_guidance.planner import Plan, plan_from_dict, plan_to_dict
 from agas_sensors.geodesy import GeoOrigin
+import numpy as np
+from numpy.testing import assert_array_equal
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 ORIGIN = GeoOrigin()

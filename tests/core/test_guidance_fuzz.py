@@ -1,5 +1,5 @@
 """
-Fuzzing of the guidance core on garbage sensor data and plans (issue 7).
+Fuzzing of the guidance core on garbage sensor data and plans.
 
 Random fixes (NaN, inf, huge and out-of-range values included), statuses, stamps,
 headings and plans (valid random plans and garbage dictionaries) go through FixCheck,
@@ -13,10 +13,6 @@ from __future__ import annotations
 
 import math
 from typing import Any
-
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
 
 from agas_guidance.data_checks import (
     check_plan,
@@ -35,6 +31,9 @@ from agas_guidance.guidance_law import (
     GuidanceState,
 )
 from agas_guidance.planner import Plan, plan_to_dict
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
 
 EXAMPLES = 200
 

@@ -25,10 +25,10 @@ import signal
 import sys
 from typing import Any, Callable, Iterator
 
+from agas_common.node_support import stamp_to_ns
 from agas_guidance.flight_phase import FlightPhase
 from agas_guidance.plan_messages import write_plan_file
 from agas_msgs.msg import GuidanceStatus, RiserCommand
-from agas_msgs.node_support import stamp_to_ns
 from agas_tools.processes import ManagedProcess, pid_alive
 import numpy as np
 import pytest
@@ -36,11 +36,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from support.ros import RosSandbox, wait_for
 from support.synthetic_flight import (
-    FIX_TOPIC,
     five_hz_drop,
+    FIX_TOPIC,
     HEADING_TOPIC,
     main_canopy_plan,
     SHORT_FIVE_HZ,

@@ -15,7 +15,7 @@ import re
 import signal
 import time
 
-from agas_msgs.conventions import (
+from agas_common.conventions import (
     NAMESPACE,
     qualified,
     TOPIC_CLOCK,

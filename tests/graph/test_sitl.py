@@ -21,11 +21,10 @@ import signal
 from agas_guidance.batch import fly
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
-from agas_tools.bag_reader import drop_outcome, load_drop, summarize
+from agas_tools.bag import drop_outcome, load_drop, summarize
 from agas_tools.processes import pid_alive
 import numpy as np
 import pytest
-
 from support.graph import SitlProcess
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -52,7 +51,8 @@ def _letters(released: np.ndarray) -> str:
 def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, compose: bool,
                                                   tmp_path: Path) -> None:
     """Same seed and law: same landing point, inputs and per-step riser commands as
-    batch.fly, whether the nodes are processes or composed in one."""
+    batch.fly, whether the nodes are processes or composed in one.
+    """
     result_file = tmp_path / 'result.json'
     sitl = SitlProcess('--seed', str(seed), '--law', law, '--json', str(result_file),
                        '--run-dir', str(tmp_path / 'run'), *(['--compose'] if compose else []),

@@ -1,7 +1,7 @@
 r"""A realistic synthetic flight log of a cargo drop, made by the project (seeded).
 
 What a GNSS receiver and a MAVROS-style compass would publish on a real airdrop, built
-from a :class:`numpy.random.Generator`; :func:`five_hz_drop` follows issue 12:
+from a :class:`numpy.random.Generator`; :func:`five_hz_drop` is:
 
 ========================  ==================================================================
 cold start on the ground  at the airfield 50 km west of the target, receiver warming up:
@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import math
 from pathlib import Path
 
-from agas_guidance.planner import make_plan
 from agas_guidance.plan_messages import PlanRecord
+from agas_guidance.planner import make_plan
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.wind import WindProfile
@@ -289,12 +289,11 @@ def main_canopy_plan(flight: SyntheticFlight, plan_height_m: float | None = None
 
 def write_flight_bag(path: Path, flight: SyntheticFlight) -> None:
     """Write the log as a flight's MCAP bag on the drivers' topics (see the docstring)."""
-    from agas_tools.bag_writer import BagWriter
+    from agas_common.node_support import ns_to_stamp
+    from agas_tools.bag import BagWriter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import NavSatFix, NavSatStatus
     from std_msgs.msg import Float64
-
-    from agas_msgs.node_support import ns_to_stamp
 
     with BagWriter(path) as writer:
         fix_ch = writer.add_topic(FIX_TOPIC, 'sensor_msgs/msg/NavSatFix')

@@ -16,14 +16,13 @@ little rclpy plumbing they have in common so that each node file is only its mes
 * :class:`SubscriberGate`: a start-up barrier, open once a publisher has matched a given
   number of subscriptions (so that a recorder or a supervisor hears a stream from its
   first message; in lockstep the plant re-sends its step until the graph answers).
-* :class:`NodeDiagnostics`: a node's :class:`~agas_msgs.health.Health` published as a
+* :class:`NodeDiagnostics`: a node's :class:`~agas_common.health.Health` published as a
   ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` about once a second of the
   node's clock (sim time in the simulation), attached in one line.
 * :class:`StopSignals`: SIGINT and SIGTERM as a stop request honoured between callbacks.
   rclpy's own handler lets Python raise ``KeyboardInterrupt`` wherever the main thread
   is; inside ``take_message`` pybind11 turns that into ``RuntimeError: Unable to convert
-  call argument '0' to Python object`` and the node dies with exit code 1 and a traceback
-  (seen here on one stop of the guidance in five runs of one graph test).
+  call argument '0' to Python object`` and the node dies with exit code 1 and a traceback.
 """
 
 from __future__ import annotations
@@ -33,10 +32,10 @@ import signal
 import sys
 import threading
 from types import FrameType, TracebackType
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
-from agas_msgs.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
-from agas_msgs.health import Health
+from agas_common.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
+from agas_common.health import Health
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -46,7 +45,7 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterException,
 )
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
@@ -163,7 +162,7 @@ class NodeDiagnostics:
     """Publish a node's health on ``/diagnostics`` about once per period of its clock.
 
     The node keeps its own state; ``check`` reads it (and must not change it) and returns
-    a :class:`~agas_msgs.health.Health`. The status is named ``<node name>: <task>`` (the
+    a :class:`~agas_common.health.Health`. The status is named ``<node name>: <task>`` (the
     form of ROS's ``diagnostic_updater``), its ``hardware_id`` is ``hardware_id``.
 
     Args:
@@ -197,6 +196,13 @@ class NodeDiagnostics:
         stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(DiagnosticArray(header=Header(stamp=stamp),
                                                 status=[self.status()]))
+
+
+class SpinsOnce(Protocol):
+    """What :meth:`StopSignals.spin_once` spins: an rclpy executor, or a wrapper of one."""
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Run one callback, or wait up to ``timeout_sec`` for one."""
 
 
 class StopSignals:
@@ -245,7 +251,7 @@ class StopSignals:
         if self.raise_outside_spin and not self._spinning:
             raise KeyboardInterrupt
 
-    def spin_once(self, executor: Executor, timeout_sec: float) -> None:
+    def spin_once(self, executor: SpinsOnce, timeout_sec: float) -> None:
         """One ``executor.spin_once``, with stop signals held until it returns."""
         self._spinning += 1
         try:
