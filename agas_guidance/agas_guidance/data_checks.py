@@ -28,6 +28,26 @@ Fix checks (:class:`FixCheck`, in this order)
 4. Jump: farther from the last *accepted* fix than ``max_speed_m_s * dt +
    jump_allowance_m`` (3-D distance, ``dt`` between the two stamps) -> FIX_JUMP.
 
+5. Age: stamped more than ``max_fix_age_s`` before the receive clock -> OLD_FIX.
+6. Accuracy: with a known ``position_covariance_type``, a horizontal sd (semi-major axis
+   of the east-north covariance) over ``max_horizontal_sd_m``, or a covariance that is
+   not finite and non-negative -> POOR_ACCURACY.
+7. While GUIDING (``guiding=True``, with the plan of :meth:`FixCheck.set_plan` and the
+   fix in ENU), the plausibility of the canopy's flight:
+
+   * height above the target outside ``[-height_margin_m, top + height_margin_m]``
+     -> HEIGHT_RANGE;
+   * an altitude that varied by at most ``frozen_altitude_m`` over the last
+     ``frozen_altitude_s`` (a 2-D fix holds its altitude; a canopy descends) ->
+     FROZEN_ALTITUDE;
+   * the motion model replaces check 4: from the last accepted fix the canopy drifts
+     with the plan's wind (its ground velocity at that height) plus at most
+     ``canopy_airspeed_max_m_s + wind_error_max_m_s``, and climbs or sinks at most
+     ``max_vertical_speed_m_s``, each with the GPS allowance ``motion_sigmas * sqrt(2)``
+     times the fixes' sd (``unknown_sd_m`` without a covariance).  A fix outside it ->
+     FIX_JUMP; one inside it but outside it measured from the accepted fix
+     ``speed_baseline_s`` earlier (a walk-off) -> TOO_FAST.
+
 A fix with any of these faults is not usable and changes nothing the later checks compare
 against (last stamp, jump reference).  The first fix (no reference yet) skips check 4.
 Staleness (no accepted fix within ``fix_timeout_s`` of the receive clock) adds STALE_FIX
@@ -45,11 +65,23 @@ reference.  Independently, the bound grows with the time since the last accepted
 so after a long enough outage any physically reachable position is accepted anyway.
 Fixes rejected for other reasons (no fix, NaN, stamp) neither extend nor break the track.
 
+While GUIDING the motion model decides instead, and a jump is never confirmed by its own
+consistency: a fix is accepted only when it follows from the last accepted fix by the
+motion model, so a lone glitch costs one refused fix and the true fixes after it are
+accepted.  The refused fixes are followed as a second track (as above); once it holds
+``jump_confirm_fixes`` consistent fixes, a fix that also continues it is refused even
+where the motion model would reach it (a self-consistent stream that jumped, e.g. a
+spoofer, never steers).  The second track ends ``fix_timeout_s`` after its last fix, and
+the true track is accepted again as soon as its fixes follow from the last accepted one.
+A receiver that really re-converged while GUIDING therefore stops the steering (every
+riser pressurized): the safe side for gas and for the people below.
+
 Heading checks (:class:`HeadingCheck`)
 --------------------------------------
-The heading is usable only if the latest heading message was good (finite, stamp in
-order and not in the future) and arrived within ``heading_timeout_s``; otherwise
-NO_HEADING (missing, NaN, stale) or STAMP_ORDER.
+The heading is usable only if the latest heading message was good (finite, in [0, 360),
+stamp in order and not in the future) and arrived within ``heading_timeout_s``; otherwise
+NO_HEADING (missing, NaN, stale), BAD_HEADING (outside [0, 360): refused, not wrapped) or
+STAMP_ORDER.
 
 Plan checks (:func:`check_plan`)
 --------------------------------
@@ -126,6 +158,12 @@ class Fault(enum.IntFlag):
     NO_PLAN = 64
     BAD_PLAN = 128
     FAR_FROM_PLAN = 256
+    HEIGHT_RANGE = 512
+    OLD_FIX = 1024
+    POOR_ACCURACY = 2048
+    FROZEN_ALTITUDE = 4096
+    BAD_HEADING = 8192
+    TOO_FAST = 16384
 
 
 FAULT_TEXT: dict[Fault, str] = {
@@ -138,18 +176,27 @@ FAULT_TEXT: dict[Fault, str] = {
     Fault.NO_PLAN: 'no plan',
     Fault.BAD_PLAN: 'bad plan',
     Fault.FAR_FROM_PLAN: 'far from the plan',
+    Fault.HEIGHT_RANGE: "height outside the plan's range",
+    Fault.OLD_FIX: 'fix too old',
+    Fault.POOR_ACCURACY: 'fix accuracy too poor',
+    Fault.FROZEN_ALTITUDE: 'altitude frozen (2-D fix)',
+    Fault.BAD_HEADING: 'heading outside [0, 360)',
+    Fault.TOO_FAST: 'faster than the canopy can fly',
 }
 """Short text of each fault bit, in bit order (used by :func:`describe`)."""
 
 FIX_FAULTS = (
     Fault.NO_FIX | Fault.INVALID_FIX | Fault.FIX_JUMP | Fault.STAMP_ORDER | Fault.STALE_FIX
+    | Fault.HEIGHT_RANGE | Fault.OLD_FIX | Fault.POOR_ACCURACY | Fault.FROZEN_ALTITUDE
+    | Fault.TOO_FAST
 )
 """The bits :class:`FixCheck` can report."""
 
 PLAN_FAULTS = Fault.NO_PLAN | Fault.BAD_PLAN
 """The bits :func:`check_plan` can report."""
 
-_ALL_FAULTS = int(FIX_FAULTS | Fault.NO_HEADING | PLAN_FAULTS | Fault.FAR_FROM_PLAN)
+_ALL_FAULTS = int(FIX_FAULTS | Fault.NO_HEADING | Fault.BAD_HEADING | PLAN_FAULTS
+                  | Fault.FAR_FROM_PLAN)
 
 
 def describe(faults: int) -> str:
@@ -225,6 +272,60 @@ class DataCheckParams:
         a plan whose target differs from the configured target by more than this
         is for another target, m.  1 m: plans are computed, not measured, so the
         target round-trips exactly; any difference means another configuration.
+    max_fix_age_s
+        a fix stamped more than this before the receive clock is too old (OLD_FIX),
+        s.  2 s: a driver stamps a fix within tens of milliseconds of its epoch and
+        the guidance decides at 1 Hz, so two control periods of latency is a wrong
+        or replayed stamp, not a slow link (judgment).
+    max_horizontal_sd_m
+        a fix whose horizontal 1-sigma error, the semi-major axis of the east-north
+        block of ``position_covariance``, exceeds this is too poor (POOR_ACCURACY), m;
+        read only when ``position_covariance_type`` is not UNKNOWN.  50 m: above the
+        SA-on model's 33.2 m per axis (the worst receiver the paper's guidance was
+        designed with, ``agas_sensors.gps``), and above the tolerance cone's 18 m
+        ground radius several times over (judgment).
+    height_margin_m
+        while GUIDING a fix must be between ``-height_margin_m`` and the plan's top
+        plus this above the target (HEIGHT_RANGE), m.  300 m: the margin the phase
+        detection allows above the plan's top (``FlightPhaseParams.top_margin_m``),
+        drop-zone relief and GPS vertical error below (judgment).
+    frozen_altitude_s, frozen_altitude_m
+        while GUIDING, an altitude that varies by at most ``frozen_altitude_m`` over
+        ``frozen_altitude_s`` is frozen (FROZEN_ALTITUDE): a 2-D fix holds the last
+        altitude, a canopy descends 2-12 m/s.  3 s and 0.1 m: 6 m of descent at the
+        slowest canopy, and a receiver's vertical noise alone moves it by more
+        (judgment).
+    canopy_airspeed_max_m_s
+        the canopy's largest horizontal airspeed, m/s.  8 m/s: one input raises the
+        C-9's glide ratio to about 1.0 at a 7.6 m/s descent (Dellicker, Benney &
+        Brown 2001, Fig. 15, as summarized in /work/shared/REFERENCE.md).
+    wind_error_max_m_s
+        the largest difference between the actual wind and the plan's forecast wind,
+        m/s.  5 m/s (judgment: a forecast a few hours old at the low levels a
+        canopy flies).  While GUIDING, the horizontal velocity of the fixes relative
+        to the plan's drift at their height (the forecast wind the plan was made in)
+        must not exceed ``canopy_airspeed_max_m_s + wind_error_max_m_s`` plus the GPS
+        allowance (below): from fix to fix (else FIX_JUMP) and over
+        ``speed_baseline_s`` (else TOO_FAST).
+    speed_baseline_s
+        baseline of the walk-off check (TOO_FAST), s.  3 s: 15 fixes at 5 Hz,
+        3 at 1 Hz (judgment).
+    max_vertical_speed_m_s
+        while GUIDING, the fix-to-fix vertical speed bound (FIX_JUMP), m/s.  15 m/s:
+        above the 12 m/s fastest main-canopy descent of the phase detection
+        (judgment).
+    motion_sigmas
+        the GPS allowance of the motion-model checks, in standard deviations of the
+        difference of two fixes: ``motion_sigmas * sqrt(2) * sd`` with ``sd`` the
+        larger horizontal sd of the fix's covariance (``unknown_sd_m`` when it is
+        UNKNOWN); the vertical allowance uses the vertical sd.  5 (judgment: the
+        SITL's white SA-off error, 9.9 m per axis, then needs a 5-sigma error to be
+        refused).
+    unknown_sd_m
+        per-axis sd assumed for a fix without a covariance, m.  33.2 m: the SA-on
+        model's, the worst the guidance was designed for, so a receiver that does
+        not report its accuracy is never refused for its ordinary noise; a lone
+        40 m glitch then passes the motion-model check (report the covariance).
 
     Raises
     ------
@@ -241,15 +342,30 @@ class DataCheckParams:
     jump_allowance_m: float = 150.0
     jump_confirm_fixes: int = 3
     target_tolerance_m: float = 1.0
+    max_fix_age_s: float = 2.0
+    max_horizontal_sd_m: float = 50.0
+    height_margin_m: float = 300.0
+    frozen_altitude_s: float = 3.0
+    frozen_altitude_m: float = 0.1
+    canopy_airspeed_max_m_s: float = 8.0
+    wind_error_max_m_s: float = 5.0
+    speed_baseline_s: float = 3.0
+    max_vertical_speed_m_s: float = 15.0
+    motion_sigmas: float = 5.0
+    unknown_sd_m: float = 33.2
 
     def __post_init__(self) -> None:
         """Check the parameters."""
-        for name in ('fix_timeout_s', 'heading_timeout_s', 'max_speed_m_s'):
+        for name in ('fix_timeout_s', 'heading_timeout_s', 'max_speed_m_s', 'max_fix_age_s',
+                     'max_horizontal_sd_m', 'frozen_altitude_s', 'speed_baseline_s',
+                     'max_vertical_speed_m_s', 'motion_sigmas', 'unknown_sd_m'):
             value = getattr(self, name)
             _check_number(name, value, 0.0)
             if not value > 0.0:
                 raise ValueError(f'{name} must be > 0, got {value!r}')
-        for name in ('max_future_s', 'jump_allowance_m', 'target_tolerance_m'):
+        for name in ('max_future_s', 'jump_allowance_m', 'target_tolerance_m',
+                     'height_margin_m', 'frozen_altitude_m', 'canopy_airspeed_max_m_s',
+                     'wind_error_max_m_s'):
             _check_number(name, getattr(self, name), 0.0)
         count = self.jump_confirm_fixes
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
@@ -284,7 +400,7 @@ class HeadingVerdict:
     usable
         True if the guidance may use ``heading_deg``.
     faults
-        NO_HEADING or STAMP_ORDER when not usable, NONE otherwise.
+        NO_HEADING, BAD_HEADING or STAMP_ORDER when not usable, NONE otherwise.
     heading_deg
         the heading to use, degrees clockwise from north in [0, 360); NaN when not
         usable (so it can go to ``guidance_step`` with ``valid=False`` as it is).
@@ -335,6 +451,90 @@ def _offset_m(
     return distance if math.isfinite(distance) else math.inf
 
 
+NAVSAT_COVARIANCE_TYPE_UNKNOWN = 0
+"""``sensor_msgs/NavSatFix.COVARIANCE_TYPE_UNKNOWN``: ``position_covariance`` not filled."""
+
+
+@dataclass(frozen=True)
+class PlanEnvelope:
+    """
+    What the plausibility checks need of the plan flown (one drop).
+
+    Attributes
+    ----------
+    top_m
+        the plan's release height above the target, m.
+    altitude_m
+        (K,) heights of the plan's points, increasing, m.
+    drift_en_m_s
+        (K, 2) the plan's ground velocity (east, north) at those heights, m/s: the
+        forecast wind the plan drifts in.
+
+    """
+
+    top_m: float
+    altitude_m: FloatArray
+    drift_en_m_s: FloatArray
+
+    @classmethod
+    def of(cls, plan: Plan, row: int = 0) -> PlanEnvelope:
+        """Return the envelope of one row of a plan."""
+        single = plan.row(row)
+        t = np.asarray(single.t_s, dtype=np.float64).reshape(-1)
+        en = np.column_stack([np.asarray(single.east_m, dtype=np.float64).reshape(-1),
+                              np.asarray(single.north_m, dtype=np.float64).reshape(-1)])
+        altitude = np.asarray(single.altitude_m, dtype=np.float64).reshape(-1)
+        k = t.shape[0]
+        lo, hi = np.maximum(np.arange(k) - 1, 0), np.minimum(np.arange(k) + 1, k - 1)
+        dt = t[hi] - t[lo]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            drift = (en[hi] - en[lo]) / dt[:, None]
+        drift = np.where(np.isfinite(drift) & (dt[:, None] > 0.0), drift, 0.0)
+        order = np.argsort(altitude, kind='stable')
+        return cls(top_m=float(np.asarray(single.release_altitude_m).reshape(-1)[0]),
+                   altitude_m=altitude[order], drift_en_m_s=drift[order])
+
+    def drift_at(self, altitude_m: float) -> FloatArray:
+        """Return the plan's drift (east, north) at a height (clamped to the plan), m/s."""
+        h = altitude_m if math.isfinite(altitude_m) else 0.0
+        return np.array([np.interp(h, self.altitude_m, self.drift_en_m_s[:, 0]),
+                         np.interp(h, self.altitude_m, self.drift_en_m_s[:, 1])])
+
+
+def covariance_sd_m(position_covariance: Any, covariance_type: Any) -> tuple[float, float] | None:
+    """
+    Return the (horizontal, vertical) 1-sigma errors of a NavSatFix covariance, m.
+
+    The horizontal sd is the semi-major axis of the east-north block (ENU, row-major
+    m^2, as ``sensor_msgs/NavSatFix`` defines ``position_covariance``).  None when the
+    type is UNKNOWN (or not an integer); ``(inf, inf)`` when a known covariance is not 9
+    finite numbers with non-negative variances.  Never raises.
+    """
+    if isinstance(covariance_type, bool) or not isinstance(covariance_type, (int, np.integer)):
+        return None
+    if int(covariance_type) == NAVSAT_COVARIANCE_TYPE_UNKNOWN:
+        return None
+    try:
+        c = np.asarray(position_covariance, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        return math.inf, math.inf
+    if c.shape != (9,) or not np.isfinite(c).all() or min(c[0], c[4], c[8]) < 0.0:
+        return math.inf, math.inf
+    block = np.array([[c[0], c[1]], [c[3], c[4]]])
+    major = float(np.linalg.eigvalsh(0.5 * (block + block.T))[-1])
+    return math.sqrt(max(major, 0.0)), math.sqrt(c[8])
+
+
+@dataclass(frozen=True)
+class _Point:
+    """An accepted or candidate fix: stamp, ENU (height above the target) and its sds."""
+
+    stamp_s: float
+    enu_m: FloatArray
+    sd_h_m: float
+    sd_v_m: float
+
+
 class FixCheck:
     """
     Stateful checks of one fix stream (one per drop); see the module docstring.
@@ -359,8 +559,14 @@ class FixCheck:
         last_stamp_s: float | None = None,
     ) -> None:
         self.params = params if params is not None else DataCheckParams()
+        self._plan: PlanEnvelope | None = None
         self.reset(start_s)
         self._last_stamp_s = last_stamp_s
+
+    def set_plan(self, plan: Plan | PlanEnvelope | None) -> None:
+        """Set the plan flown (its height range and drift for the GUIDING checks)."""
+        self._plan = plan if isinstance(plan, PlanEnvelope) or plan is None \
+            else PlanEnvelope.of(plan)
 
     def reset(self, start_s: float | None = None) -> None:
         """Forget every fix (e.g. after the clock jumped back); restart the start grace."""
@@ -371,6 +577,10 @@ class FixCheck:
         self._candidate: tuple[float, float, float, FloatArray | None] | None = None
         self._candidate_stamp_s = -math.inf
         self._candidate_count = 0
+        self._history: list[_Point] = []
+        self._altitudes: list[tuple[float, float]] = []
+        self._track: _Point | None = None
+        self._track_count = 0
 
     @property
     def last_stamp_s(self) -> float | None:
@@ -409,6 +619,9 @@ class FixCheck:
         stamp_s: float,
         now_s: float,
         enu_m: ArrayLike | None = None,
+        position_covariance: Any = None,
+        covariance_type: Any = NAVSAT_COVARIANCE_TYPE_UNKNOWN,
+        guiding: bool = False,
     ) -> FixVerdict:
         """
         Check one fix and remember it if it is usable.
@@ -433,6 +646,14 @@ class FixCheck:
         enu_m
             (3,) or (1, 3) the same fix in the plan's ENU frame, m, if the caller
             converted it; used for the jump distance.  None: a local tangent plane.
+        position_covariance
+            ``NavSatFix.position_covariance`` (9 numbers, ENU, m^2).
+        covariance_type
+            ``NavSatFix.position_covariance_type``; UNKNOWN (0, the default): not read.
+        guiding
+            True while the drop is GUIDING: the plan-relative checks apply (height
+            range, frozen altitude, the motion model; they need ``enu_m`` and
+            :meth:`set_plan`).
 
         Returns
         -------
@@ -471,8 +692,34 @@ class FixCheck:
             and stamp <= now + params.max_future_s
         ):
             faults |= Fault.STAMP_ORDER
+        elif now - stamp > params.max_fix_age_s:
+            faults |= Fault.OLD_FIX
 
-        if faults == Fault.NONE and self._reference is not None:
+        sds = covariance_sd_m(position_covariance, covariance_type)
+        if sds is not None and not sds[0] <= params.max_horizontal_sd_m:
+            faults |= Fault.POOR_ACCURACY
+        sd_h, sd_v = sds if sds is not None and math.isfinite(sds[0]) \
+            else (params.unknown_sd_m, params.unknown_sd_m)
+
+        plan = self._plan
+        motion = bool(guiding) and plan is not None and enu is not None \
+            and enu.shape == (3,)
+        if not faults & (Fault.INVALID_FIX | Fault.STAMP_ORDER):
+            self._altitudes.append((stamp, alt))
+            self._trim_altitudes(stamp)
+        if faults == Fault.NONE and motion:
+            assert plan is not None and enu is not None
+            height = float(enu[2])
+            if not -params.height_margin_m <= height <= plan.top_m + params.height_margin_m:
+                faults |= Fault.HEIGHT_RANGE
+            if self._frozen(stamp):
+                faults |= Fault.FROZEN_ALTITUDE
+        if faults == Fault.NONE and motion and self._history:
+            assert enu is not None
+            faults |= self._motion_faults(_Point(stamp, enu.copy(), sd_h, sd_v))
+            if faults != Fault.NONE:
+                return self._refused(faults, now)
+        elif faults == Fault.NONE and self._reference is not None:
             point = (lat, lon, alt, enu)
             if not self._within_bound(self._reference, self._last_stamp_s, point, stamp):
                 if (
@@ -488,15 +735,83 @@ class FixCheck:
                     faults |= Fault.FIX_JUMP
 
         if faults != Fault.NONE:
-            if self.stale(now):
-                faults |= Fault.STALE_FIX
-            return FixVerdict(usable=False, faults=faults)
+            return self._refused(faults, now)
 
         self._reference = (lat, lon, alt, enu)
         self._last_stamp_s = stamp
         self._last_receive_s = now
         self._candidate, self._candidate_stamp_s, self._candidate_count = None, -math.inf, 0
+        self._track, self._track_count = None, 0
+        if enu is not None and enu.shape == (3,):
+            self._history.append(_Point(stamp, enu.copy(), sd_h, sd_v))
+            keep = stamp - 2.0 * params.speed_baseline_s
+            while len(self._history) > 2 and self._history[1].stamp_s <= keep:
+                del self._history[0]
         return FixVerdict(usable=True, faults=Fault.NONE)
+
+    def _refused(self, faults: Fault, now: float) -> FixVerdict:
+        """The verdict of a refused fix (STALE_FIX added when no fix was accepted lately)."""
+        if self.stale(now):
+            faults |= Fault.STALE_FIX
+        return FixVerdict(usable=False, faults=faults)
+
+    def _trim_altitudes(self, stamp_s: float) -> None:
+        """Keep the altitudes of the last ``frozen_altitude_s`` and the one before."""
+        keep = stamp_s - self.params.frozen_altitude_s
+        while len(self._altitudes) > 2 and self._altitudes[1][0] <= keep:
+            del self._altitudes[0]
+
+    def _frozen(self, stamp_s: float) -> bool:
+        """Tell whether the altitude stayed within ``frozen_altitude_m`` for the window."""
+        window = self._altitudes
+        if not window or window[0][0] > stamp_s - self.params.frozen_altitude_s:
+            return False  # not yet frozen_altitude_s of altitudes
+        altitudes = [alt for _, alt in window]
+        return max(altitudes) - min(altitudes) <= self.params.frozen_altitude_m
+
+    def _consistent(self, reference: _Point, point: _Point) -> bool:
+        """Tell whether ``point`` follows from ``reference`` by the canopy's motion model.
+
+        Horizontally the canopy drifts with the plan's wind plus at most its airspeed and
+        the wind's error; vertically it moves at most ``max_vertical_speed_m_s``; both with
+        the GPS allowance of the two fixes' sds.
+        """
+        params, plan = self.params, self._plan
+        assert plan is not None
+        dt = point.stamp_s - reference.stamp_s
+        if not dt > 0.0:
+            return False
+        drift = plan.drift_at(0.5 * (float(reference.enu_m[2]) + float(point.enu_m[2])))
+        deviation = point.enu_m[:2] - reference.enu_m[:2] - drift * dt
+        spread = params.motion_sigmas * math.sqrt(2.0)
+        bound_h = ((params.canopy_airspeed_max_m_s + params.wind_error_max_m_s) * dt
+                   + spread * max(reference.sd_h_m, point.sd_h_m))
+        bound_v = (params.max_vertical_speed_m_s * dt
+                   + spread * max(reference.sd_v_m, point.sd_v_m))
+        with np.errstate(over='ignore', invalid='ignore'):
+            return bool(np.hypot(*deviation) <= bound_h
+                        and abs(float(point.enu_m[2] - reference.enu_m[2])) <= bound_v)
+
+    def _motion_faults(self, point: _Point) -> Fault:
+        """The motion-model checks of a GUIDING fix (see the module docstring)."""
+        params = self.params
+        track = self._track
+        if track is not None and point.stamp_s - track.stamp_s > params.fix_timeout_s:
+            track, self._track, self._track_count = None, None, 0  # the other track ended
+        on_track = track is not None and self._consistent(track, point)
+        ambiguous = on_track and self._track_count >= params.jump_confirm_fixes
+        faults = Fault.NONE
+        if not self._consistent(self._history[-1], point) or ambiguous:
+            faults |= Fault.FIX_JUMP
+        else:
+            baseline = [p for p in self._history
+                        if p.stamp_s <= point.stamp_s - params.speed_baseline_s]
+            if baseline and not self._consistent(baseline[-1], point):
+                faults |= Fault.TOO_FAST
+        if faults != Fault.NONE:
+            self._track_count = self._track_count + 1 if on_track else 1
+            self._track = point
+        return faults
 
     def _within_bound(
         self,
@@ -559,6 +874,8 @@ class HeadingCheck:
         faults = Fault.NONE
         if not math.isfinite(heading):
             faults |= Fault.NO_HEADING
+        elif not 0.0 <= heading < 360.0:
+            faults |= Fault.BAD_HEADING  # refused, not wrapped: 720 is not a heading
         if not (
             math.isfinite(stamp) and math.isfinite(now)
             and (self._stamp_s is None or stamp > self._stamp_s)
@@ -567,8 +884,7 @@ class HeadingCheck:
             faults |= Fault.STAMP_ORDER
         self._latest_faults = faults
         if faults == Fault.NONE:
-            wrapped = heading % 360.0  # a tiny negative heading rounds to 360.0
-            self._heading_deg = wrapped if wrapped < 360.0 else 0.0
+            self._heading_deg = heading + 0.0  # -0.0 -> 0.0
             self._stamp_s, self._receive_s = stamp, now
         return self.check(now)
 

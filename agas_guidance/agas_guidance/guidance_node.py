@@ -157,6 +157,28 @@ QUATERNION_NORM_TOLERANCE = 0.1
 """A heading quaternion whose norm is not within 1 +- this is not an orientation."""
 
 
+PLAUSIBILITY_PARAMETERS: dict[str, tuple[str, float]] = {
+    'max_fix_age_s': ('a fix stamped longer ago than this (receive clock) is too old, s',
+                      3600.0),
+    'max_horizontal_sd_m': ('a fix whose horizontal sd (position_covariance, when its type '
+                            'is known) exceeds this is refused, m', 1e6),
+    'height_margin_m': ("GUIDING: a fix's height must be within the plan's range plus this, "
+                        'm', 1e5),
+    'frozen_altitude_s': ('GUIDING: an altitude unchanged for this long is frozen (2-D fix), '
+                          's', 600.0),
+    'frozen_altitude_m': ('GUIDING: ... unchanged means within this, m', 1e3),
+    'canopy_airspeed_max_m_s': ("the canopy's largest horizontal airspeed, m/s", 1e3),
+    'wind_error_max_m_s': ("the wind's largest error against the plan's forecast, m/s", 1e3),
+    'speed_baseline_s': ('GUIDING: baseline of the walk-off (too fast) check, s', 600.0),
+    'max_vertical_speed_m_s': ('GUIDING: fix-to-fix vertical speed bound, m/s', 1e4),
+    'motion_sigmas': ('GPS allowance of the motion-model checks, in sds of a fix difference',
+                      1e3),
+    'unknown_sd_m': ('per-axis sd assumed for a fix without a covariance, m', 1e5),
+}
+"""The plausibility thresholds of ``DataCheckParams`` (defaults and reasons there): the
+description and upper bound of each node parameter (all >= 0)."""
+
+
 @dataclass(frozen=True)
 class GuidanceNodeConfig:
     """Parameters of :class:`GuidanceControllerNode` (see ``config/guidance_controller.yaml``)."""
@@ -183,6 +205,9 @@ class GuidanceNodeConfig:
     expected_target_longitude_deg: float = 0.0
     target_tolerance_m: float = DataCheckParams.target_tolerance_m
     checkpoint_file: str = ''
+    reported_inputs_used: int = -1
+    plan_digest: str = ''
+    allow_plan_change: bool = False
     wait_for_subscribers: int = 0
     law: str = 'paper'
     law_params: str = ''
@@ -210,6 +235,17 @@ class GuidanceNodeConfig:
     max_plan_distance_m: float = FlightPhaseParams.max_plan_distance_m
     arm_at_start: str = 'lockstep'
     arm_topic: str = 'guidance/arm'
+    max_fix_age_s: float = DataCheckParams.max_fix_age_s
+    max_horizontal_sd_m: float = DataCheckParams.max_horizontal_sd_m
+    height_margin_m: float = DataCheckParams.height_margin_m
+    frozen_altitude_s: float = DataCheckParams.frozen_altitude_s
+    frozen_altitude_m: float = DataCheckParams.frozen_altitude_m
+    canopy_airspeed_max_m_s: float = DataCheckParams.canopy_airspeed_max_m_s
+    wind_error_max_m_s: float = DataCheckParams.wind_error_max_m_s
+    speed_baseline_s: float = DataCheckParams.speed_baseline_s
+    max_vertical_speed_m_s: float = DataCheckParams.max_vertical_speed_m_s
+    motion_sigmas: float = DataCheckParams.motion_sigmas
+    unknown_sd_m: float = DataCheckParams.unknown_sd_m
 
     @property
     def phases(self) -> FlightPhaseParams:
@@ -254,7 +290,8 @@ class GuidanceNodeConfig:
                 max_future_s=self.max_future_s, max_speed_m_s=self.max_speed_m_s,
                 jump_allowance_m=self.jump_allowance_m,
                 jump_confirm_fixes=self.jump_confirm_fixes,
-                target_tolerance_m=self.target_tolerance_m)
+                target_tolerance_m=self.target_tolerance_m,
+                **{name: getattr(self, name) for name in PLAUSIBILITY_PARAMETERS})
         except ValueError as error:
             raise ConfigError(f'data-check parameters: {error}') from None
 
@@ -330,6 +367,18 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
         checkpoint_file=declare(node, 'checkpoint_file', d.checkpoint_file, 'save the '
                                 'guidance state here after every decision and resume from '
                                 "it after a restart ('' = no checkpoint)"),
+        reported_inputs_used=declare(node, 'reported_inputs_used', d.reported_inputs_used,
+                                     'inputs already spent as reported from outside (the '
+                                     "actuators' count, or agas fly's record of the "
+                                     'commands); resumed as the larger with the checkpoint '
+                                     '(-1 = nothing reports)', min_value=-1,
+                                     max_value=1_000_000),
+        plan_digest=declare(node, 'plan_digest', d.plan_digest, 'fly only the plan with this '
+                            "digest (persistence.plan_digest, 'sha256:...'); any other is "
+                            "refused as BAD_PLAN ('' = any plan)"),
+        allow_plan_change=declare(node, 'allow_plan_change', d.allow_plan_change, 'accept a '
+                                  'plan with another digest after one is flown (false: '
+                                  'refused as BAD_PLAN)'),
         wait_for_subscribers=declare(node, 'wait_for_subscribers', d.wait_for_subscribers,
                                      'decide nothing until this many subscriptions have '
                                      'matched the riser command topic (0 = at once)',
@@ -387,6 +436,9 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
                              choices=ARM_AT_START_CHOICES),
         arm_topic=declare(node, 'arm_topic', d.arm_topic, 'std_msgs/Bool arm (true) / '
                           'disarm (false) signal of the flight stack'),
+        **{name: declare(node, name, float(getattr(d, name)), text, min_value=0.0,
+                         max_value=high)
+           for name, (text, high) in PLAUSIBILITY_PARAMETERS.items()},
     )
     _ = cfg.guidance
     _ = cfg.phases  # validates the combination
@@ -559,6 +611,15 @@ class GuidanceControllerNode(Node):
             self._refuse_plan(why)
             return
         plan_id = plan_digest(record.plan)
+        pinned = self.config.plan_digest
+        if pinned and plan_id != pinned:
+            self._refuse_plan(f'plan {plan_id} is not the pinned plan {pinned}')
+            return
+        if (self._controller is not None and plan_id != self._plan_id
+                and not self.config.allow_plan_change):
+            self._refuse_plan(f'plan change to {plan_id} refused: flying {self._plan_id} '
+                              '(allow_plan_change is false)')
+            return
         phase_state = None
         if self._controller is not None:
             state = self._controller.state
@@ -577,6 +638,7 @@ class GuidanceControllerNode(Node):
             self._controller.arm([self._arm_signal])
         self._log_phase()
         self._plan_id = plan_id
+        self._fix_check.set_plan(record.plan)
         self._plan_faults, self._plan_why = Fault.NONE, ''
         self._log_faults(self._fault_log.active & ~PLAN_FAULTS)
         self.get_logger().info(f'plan {record.plan_id!r} ({plan_id}) received: CARP '
@@ -758,9 +820,12 @@ class GuidanceControllerNode(Node):
     # ------------------------------------------------------------------ decisions
 
     def _check_fix(self, fix: NavSatFix, now_s: float, enu_m: Any) -> FixVerdict:
+        guiding = (self._controller is not None
+                   and int(self._controller.phase[0]) == FlightPhase.GUIDING)
         return self._fix_check.check(fix.status.status, fix.latitude, fix.longitude,
                                      fix.altitude, stamp_to_ns(fix.header.stamp) / NS_PER_S,
-                                     now_s, enu_m)
+                                     now_s, enu_m, fix.position_covariance,
+                                     fix.position_covariance_type, guiding=guiding)
 
     def _stamp_of(self, fix: NavSatFix, verdict: FixVerdict, now_s: float) -> Time:
         """Stamp of a decision: the fix's, or the receive time for a fix refused for it."""

@@ -54,3 +54,9 @@ uint8 PHASE_GUIDING = 2       # the canopy flies: the law decides at the control
 uint8 PHASE_LANDED = 3        # touchdown: every riser pressurized, no input after it, for good
 uint32 FAULT_FAR_FROM_PLAN = 256  # fix farther than max_plan_distance_m from the plan: steers nothing
 uint8 phase                   # one of PHASE_*
+uint32 FAULT_HEIGHT_RANGE = 512     # GUIDING: height above the target outside the plan's range plus a margin
+uint32 FAULT_OLD_FIX = 1024         # fix stamped longer ago than max_fix_age_s (receive clock)
+uint32 FAULT_POOR_ACCURACY = 2048   # horizontal sd from position_covariance over max_horizontal_sd_m
+uint32 FAULT_FROZEN_ALTITUDE = 4096 # GUIDING: altitude frozen (a 2-D fix) while the canopy descends
+uint32 FAULT_BAD_HEADING = 8192     # heading outside [0, 360) degrees: refused, not wrapped
+uint32 FAULT_TOO_FAST = 16384       # GUIDING: fixes move faster than the canopy plus the wind's error

@@ -94,7 +94,7 @@ def test_fault_bits_equal_guidance_status_msg() -> None:
     in_msg = {name: int(value) for name, value in
               re.findall(r'^uint32 FAULT_(\w+) = (\d+)', text, flags=re.MULTILINE)}
     assert in_msg == {name: int(member) for name, member in Fault.__members__.items()}
-    assert len(in_msg) == 10
+    assert len(in_msg) == 16
 
 
 def test_describe() -> None:
@@ -103,7 +103,7 @@ def test_describe() -> None:
     assert describe(Fault.STALE_FIX | Fault.NO_FIX) == 'no fix; stale fix'
     assert describe(0) == ''
     assert describe(Fault.BAD_PLAN) == 'bad plan'
-    assert describe(512 | 1) == 'no fix; unknown fault bits 0x200'
+    assert describe((1 << 20) | 1) == 'no fix; unknown fault bits 0x100000'
 
 
 @pytest.mark.parametrize(
@@ -238,7 +238,11 @@ def test_heading_missing_nan_stale_out_of_order_and_resume() -> None:
     assert heading.check(0.0) == HeadingVerdict(False, Fault.NO_HEADING, heading.check(0.0)
                                                 .heading_deg)
     assert math.isnan(heading.check(0.0).heading_deg)
-    assert heading.update(370.0, 1.0, 1.0) == HeadingVerdict(True, Fault.NONE, 10.0)
+    # Outside [0, 360): refused (BAD_HEADING), not wrapped (issue 16).
+    for t, value in ((0.1, 370.0), (0.2, 720.0), (0.3, -720.0), (0.4, 1e300), (0.5, 360.0),
+                     (0.6, -1e-9)):
+        assert heading.update(value, t, t).faults == Fault.BAD_HEADING
+    assert heading.update(10.0, 1.0, 1.0) == HeadingVerdict(True, Fault.NONE, 10.0)
     for t, value in ((2.0, math.nan), (4.0, math.inf), (6.0, None)):
         assert heading.update(value, t, t) == HeadingVerdict(False, Fault.NO_HEADING,
                                                              heading.check(t).heading_deg)
@@ -521,7 +525,8 @@ def fly(params: GuidanceParams, faults: dict[int, str]) -> Run:
         stamp = {'repeat_stamp': t - 1.0, 'old_stamp': t - 3.5,
                  'future_stamp': t + 5.0}.get(kind, stamp)
         if kind not in ('no_heading', 'stale_heading'):
-            heading_deg = math.nan if kind == 'nan_heading' else HEADING_RATE_DEG_S * t
+            heading_deg = (math.nan if kind == 'nan_heading'
+                           else (HEADING_RATE_DEG_S * t) % 360.0)  # a compass's [0, 360)
             heading_check.update(heading_deg, t, t)
         with np.errstate(invalid='ignore'):  # NaN / inf in, NaN out
             enu = ORIGIN.geodetic_to_enu(lat, lon, alt)  # what the node converts
@@ -628,7 +633,7 @@ def test_restart_from_checkpoint_spends_no_gas_twice(tmp_path: Path) -> None:
                 else:
                     state, fix_check = GuidanceState.initial(1), FixCheck()
             truth = descent_truth(plan, t)
-            heading_check.update(HEADING_RATE_DEG_S * t, t, t)
+            heading_check.update((HEADING_RATE_DEG_S * t) % 360.0, t, t)
             g = gate(fix_check.check(0, *geo(truth), t, t, truth), heading_check.check(t), True)
             state, decision = guidance_step(state, truth[None], [HEADING_RATE_DEG_S * t],
                                             plan, params, valid=[g.valid])

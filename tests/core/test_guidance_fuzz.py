@@ -159,8 +159,8 @@ def test_heading_check_never_raises(messages: list[tuple]) -> None:
         if verdict.usable:
             assert 0.0 <= verdict.heading_deg < 360.0
         else:
-            assert verdict.faults in (Fault.NO_HEADING, Fault.STAMP_ORDER,
-                                      Fault.NO_HEADING | Fault.STAMP_ORDER)
+            assert verdict.faults & ~Fault.STAMP_ORDER in (Fault.NONE, Fault.NO_HEADING,
+                                                           Fault.BAD_HEADING)
             assert math.isnan(verdict.heading_deg)
 
 
