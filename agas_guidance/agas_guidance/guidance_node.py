@@ -53,7 +53,15 @@ simulated drop is released under an open canopy at t = 0). A fix farther than
 Restart: with ``checkpoint_file`` the guidance state (inputs used, risers released, the
 flight phase and the law's own state) is saved atomically after every decision, before the
 command is published, and restored when the plan it belongs to
-(``persistence.plan_digest``) arrives after a restart.
+(``persistence.plan_digest``) arrives after a restart. A path that cannot be written is
+refused at start-up (exit code 2); a corrupt or future-stamped checkpoint is logged,
+moved aside, and guidance resumes with the input count of
+``persistence.resume_inputs_used`` (the larger of the checkpoint's and
+``reported_inputs_used``; the whole budget when neither is known).
+
+Only the planner's plan flies: with ``plan_digest`` a plan of any other digest is refused
+(BAD_PLAN, logged once), and once a plan is flown a plan of another digest is refused
+unless ``allow_plan_change``.
 """
 
 from __future__ import annotations
@@ -61,7 +69,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, replace
 import math
-from pathlib import Path
+import time
 from typing import Any
 
 from agas_guidance.controller import GuidanceController
@@ -89,9 +97,12 @@ from agas_guidance.health import guidance_health
 from agas_guidance.laws import format_law_params, get_law, law_version, LawError
 from agas_guidance.laws import parse_law_param_texts
 from agas_guidance.persistence import (
+    check_writable,
     checkpoint_from_state,
     load_checkpoint,
+    move_aside,
     plan_digest,
+    resume_inputs_used,
     save_checkpoint,
     state_from_checkpoint,
 )
@@ -456,19 +467,16 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
 
 
 def _check_checkpoint_file(path: str) -> None:
-    """Refuse a checkpoint that cannot be written or is corrupt (before any plan is known).
+    """Refuse a checkpoint path that cannot be written (a corrupt file is handled at resume).
 
     Raises:
         ConfigError: naming the file.
     """
-    if not Path(path).resolve().parent.is_dir():
-        raise ConfigError(f'checkpoint_file: directory of {path!r} does not exist')
-    try:  # parse and validate only: no plan has that id, so nothing is resumed here
-        load_checkpoint(path, plan_id='\0')
-    except ValueError as error:
-        raise ConfigError(f'checkpoint_file: {error}') from None
+    try:
+        check_writable(path)
     except OSError as error:
-        raise ConfigError(f'checkpoint_file: cannot read {path!r}: {error.strerror}') from None
+        raise ConfigError(f'checkpoint_file: cannot write {path!r}: '
+                          f'{error.strerror or error}') from None
 
 
 def quaternion_heading_deg(q: Quaternion) -> float:
@@ -673,27 +681,40 @@ class GuidanceControllerNode(Node):
         self._log_faults((self._fault_log.active & ~PLAN_FAULTS) | Fault.BAD_PLAN)
 
     def _resume(self, record: PlanRecord, plan_id: str) -> Any:
-        """Return the guidance state saved for this plan, or None (start fresh)."""
+        """Return the guidance state to resume this plan with, or None (start fresh).
+
+        A checkpoint that cannot be used is moved aside and guidance resumes with the
+        books of ``persistence.resume_inputs_used`` (see persistence's module docstring).
+        """
         path = self.config.checkpoint_file
+        reported = self.config.reported_inputs_used
+        reported = reported if reported >= 0 else None
         if not path:
-            return None
+            return self._books_only(None, reported, 'no checkpoint') if reported else None
         target = record.plan.target_en_m[0]
         try:
             checkpoint = load_checkpoint(path, plan_id, (float(target[0]), float(target[1])),
                                          log=self.get_logger().info)
         except (OSError, ValueError) as error:
-            self.get_logger().error(f'cannot resume: {error}; starting from the initial '
-                                    'state (inputs spent before the restart not counted)')
-            return None
+            where = self._move_aside(path, 'corrupt')
+            return self._books_only(None, reported, f'cannot resume: {error}; {where}')
         if checkpoint is None:
-            return None
+            return self._books_only(None, reported, 'no checkpoint of this plan') \
+                if reported else None
+        now_s = self._now_s()
+        if now_s > 0.0 and checkpoint.last_stamp_s > now_s + self._checks.max_future_s:
+            where = self._move_aside(path, 'future')
+            self._resumed_phase = checkpoint.phase
+            return self._books_only(
+                checkpoint.inputs_used, reported,
+                f'checkpoint {path} is from the future (last stamp '
+                f'{checkpoint.last_stamp_s - now_s:.1f} s ahead of the clock); {where}')
         try:
             state = state_from_checkpoint(checkpoint, self._law)
         except ValueError as error:
             if checkpoint.law == self._law.name:
-                self.get_logger().error(f'cannot resume: {error}; starting from the initial '
-                                        'state (inputs spent before the restart not counted)')
-                return None
+                where = self._move_aside(path, 'corrupt')
+                return self._books_only(None, reported, f'cannot resume: {error}; {where}')
             # Another law's state cannot be flown, but the gas it spent is gone: keep the books.
             self.get_logger().warning(f'{error}: resuming its gas count only ('
                                       f'{checkpoint.inputs_used} inputs used)')
@@ -702,9 +723,36 @@ class GuidanceControllerNode(Node):
                                                                  self._params)),
                 released=np.array([checkpoint.released]),
                 inputs_used=np.array([checkpoint.inputs_used]))
+        inputs, why = resume_inputs_used(checkpoint.inputs_used, reported,
+                                         self._params.budget_inputs)
+        if inputs != checkpoint.inputs_used:
+            self.get_logger().warning(f'resuming with {inputs} inputs used ({why}; the '
+                                      f'checkpoint counted {checkpoint.inputs_used})')
+            state = dataclasses.replace(state, inputs_used=np.array([inputs]))
         self._resumed_phase = checkpoint.phase
         self._fix_check = FixCheck(self._checks, last_stamp_s=checkpoint.last_stamp_s)
         return state
+
+    def _move_aside(self, path: str, why: str) -> str:
+        """Move an unusable checkpoint aside; return what was done, for the log line."""
+        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+        try:
+            return f'moved to {move_aside(path, why, stamp)}'
+        except FileNotFoundError:
+            return 'no file to move aside'
+        except OSError as error:
+            return f'could not move it aside ({error.strerror}); it is overwritten'
+
+    def _books_only(self, checkpoint_inputs: int | None, reported: int | None,
+                    why: str) -> Any:
+        """The initial state with the input count of ``resume_inputs_used`` (logged)."""
+        inputs, source = resume_inputs_used(checkpoint_inputs, reported,
+                                            self._params.budget_inputs)
+        self.get_logger().error(f'{why}; guidance resumes with {inputs} inputs used '
+                                f'({source}), every riser taken as pressurized')
+        initial = self._law.initial_state(1, self._law.make_params(self._law_values,
+                                                                   self._params))
+        return dataclasses.replace(initial, inputs_used=np.array([inputs]))
 
     def _on_fix(self, msg: NavSatFix) -> None:
         if not self._gate.is_open:

@@ -27,8 +27,23 @@ Restart rule
   (``inputs_used``, ``released``) stay top-level for every law.  A checkpoint without
   ``law`` is the paper law's.  A checkpoint of another law cannot be flown by this law
   (:func:`state_from_checkpoint` refuses it); the node then resumes its books only.
-* A checkpoint of another plan is ignored (fresh state: a new drop), a missing file means
-  a first start, and a corrupt file is an error the node must report, not paper over.
+* A checkpoint of another plan is ignored (fresh state: a new drop) and a missing file
+  means a first start.
+* Restarts never stop guidance (issue 16): a checkpoint that cannot be used -- corrupt
+  (not JSON, a field missing or wrong, unreadable) or *from the future* (its
+  ``last_stamp_s`` ahead of the receive clock, which would refuse every fix) -- is
+  logged and moved aside (:func:`move_aside`: renamed to ``NAME.corrupt-<UTC time>`` or
+  ``NAME.future-<UTC time>``) and guidance resumes.  The input count resumed is
+  :func:`resume_inputs_used`: the larger of the checkpoint's (when it could be read) and
+  what is reported from outside (``reported_inputs_used``: the actuators' count, or the
+  count of the commands ``agas fly`` heard before the restart), if anything reports it;
+  when neither is known (a corrupt checkpoint and no report) the worst is assumed: the
+  whole budget is counted as spent (judgment: an unknown count must never let the
+  guidance spend gas it may not have).  Risers are then taken as pressurized, so a riser
+  still released is counted again when it is re-commanded (over-counting, the safe side).
+* The checkpoint path is checked at start-up (:func:`check_writable`): a directory that
+  does not exist or cannot be written is refused (the node exits with code 2) instead
+  of failing at the first decision.
 
 Writes are atomic: a temporary file in the same directory is written, flushed, fsynced
 and renamed over the checkpoint (``os.replace``), then the directory is fsynced, so a
@@ -415,3 +430,89 @@ def load_checkpoint(
     report(f'resuming from checkpoint {source}: {checkpoint.inputs_used} inputs used, '
            f'control {"on" if checkpoint.control_on else "off"}, released {released or "none"}')
     return checkpoint
+
+
+def check_writable(path: str | os.PathLike[str]) -> None:
+    """
+    Check that a checkpoint can be written at ``path`` (its directory takes a new file).
+
+    Raises
+    ------
+    OSError
+        naming the path, if the directory does not exist or refuses a file, or the
+        path is a directory.
+
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise IsADirectoryError(f'{target} is a directory')
+    if not target.parent.is_dir():
+        raise FileNotFoundError(f'directory {target.parent} does not exist')
+    fd, probe = tempfile.mkstemp(dir=target.parent, prefix=f'.{target.name}.', suffix='.probe')
+    os.close(fd)
+    os.unlink(probe)
+
+
+def move_aside(path: str | os.PathLike[str], why: str, now_utc: str) -> Path:
+    """
+    Rename an unusable checkpoint to ``NAME.<why>-<now_utc>`` (never over another file).
+
+    Parameters
+    ----------
+    path
+        the checkpoint.
+    why
+        ``'corrupt'`` or ``'future'``.
+    now_utc
+        a UTC time text for the name, e.g. ``'20261215T161500Z'``.
+
+    Returns
+    -------
+    The new path.
+
+    Raises
+    ------
+    OSError
+        if it cannot be renamed.
+
+    """
+    source = Path(path)
+    target = source.with_name(f'{source.name}.{why}-{now_utc}')
+    count = 1
+    while target.exists():
+        target = source.with_name(f'{source.name}.{why}-{now_utc}.{count}')
+        count += 1
+    os.replace(source, target)
+    return target
+
+
+def resume_inputs_used(
+    checkpoint_inputs: int | None,
+    reported_inputs: int | None,
+    budget_inputs: int,
+) -> tuple[int, str]:
+    """
+    Return the input count to resume with, and why (see the module docstring).
+
+    Parameters
+    ----------
+    checkpoint_inputs
+        the count of a checkpoint that could be read; None when it was lost (corrupt).
+    reported_inputs
+        the count reported from outside; None (or < 0) when nothing reports one.
+    budget_inputs
+        the gas budget: the count assumed when neither is known.
+
+    Returns
+    -------
+    ``(inputs_used, reason)``.
+
+    """
+    known = [(int(n), name) for n, name in ((checkpoint_inputs, 'the checkpoint'),
+                                             (reported_inputs, 'the reported count'))
+             if n is not None and int(n) >= 0]
+    if not known:
+        return int(budget_inputs), 'unknown: the whole budget counted as spent'
+    count, source = max(known)
+    return count, f'from {source}' if len(known) == 1 else f'the larger, from {source}'
+

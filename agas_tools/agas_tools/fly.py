@@ -39,13 +39,13 @@ from typing import Any, Callable, IO, Mapping
 from agas_guidance.data_checks import DataCheckParams, FaultLog
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.guidance_node import GuidanceNodeConfig
-from agas_guidance.persistence import load_checkpoint, plan_digest
+from agas_guidance.persistence import check_writable, load_checkpoint, plan_digest
 from agas_guidance.plan_messages import read_plan_file
 from agas_msgs.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND
 from agas_msgs.conventions import TOPIC_STATUS
 from agas_msgs.msg import GuidanceStatus, RiserCommand
 from agas_msgs.node_support import StopSignals
-from agas_tools.processes import describe_exit, ManagedProcess, stop_all
+from agas_tools.processes import describe_exit, ManagedProcess, ros_environ, stop_all
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -66,8 +66,15 @@ VISUALIZATION_MODULE = 'agas_tools.visualization_node'
 FOXGLOVE_NAME = 'foxglove_bridge'
 FOXGLOVE_MODULE = 'agas_tools.foxglove_bridge'
 MONITOR_NAME = 'fly_monitor'
-FIXED_PARAMETERS = ('lockstep', 'use_sim_time')
+FIXED_PARAMETERS = ('lockstep', 'use_sim_time', 'reported_inputs_used')
 """Guidance parameters the hardware profile sets itself (not overridable with -p)."""
+DEFAULT_CHECKPOINT = 'guidance_checkpoint.json'
+"""The checkpoint ``agas fly`` writes without ``--checkpoint``: in the run directory."""
+DISCOVERY_VARIABLE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+DEFAULT_DISCOVERY = 'LOCALHOST'
+"""Discovery range of ``agas fly`` unless the environment sets one (HARDWARE.md)."""
+OPEN_DISCOVERY = ('SUBNET', 'SYSTEM_DEFAULT')
+"""Ranges that let any host of the network join the domain (warned about)."""
 
 MODE_NAMES = {int(getattr(GuidanceStatus, n)): n[len('MODE_'):]
               for n in dir(GuidanceStatus) if n.startswith('MODE_')}
@@ -115,6 +122,31 @@ class FlyProfile:
     notes: list[str] = field(default_factory=list)
     foxglove: dict[str, Any] | None = None
     view: bool = True
+    default_checkpoint: bool = False
+
+
+def discovery_settings(environ: Mapping[str, str]) -> tuple[dict[str, str], list[str]]:
+    """Return the discovery variables ``agas fly`` runs with, and the lines to say.
+
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` from the environment if set (or the deprecated
+    ``ROS_LOCALHOST_ONLY=1``), else LOCALHOST; a warning when it lets the network in.
+    """
+    chosen = environ.get(DISCOVERY_VARIABLE, '').strip().upper()
+    lines = []
+    if not chosen:
+        chosen = 'LOCALHOST' if environ.get('ROS_LOCALHOST_ONLY') == '1' else DEFAULT_DISCOVERY
+        lines.append(f'discovery {chosen} (the default of agas fly; set {DISCOVERY_VARIABLE}='
+                     'SUBNET or ROS_STATIC_PEERS to reach drivers on other hosts)')
+    else:
+        lines.append(f'discovery {chosen} (from {DISCOVERY_VARIABLE})')
+    peers = environ.get('ROS_STATIC_PEERS', '').strip()
+    if peers:
+        lines.append(f'static peers: {peers}')
+    if chosen in OPEN_DISCOVERY:
+        lines.append(f'warning: discovery is open ({chosen}): any host on the network with '
+                     'this ROS domain can publish a plan or riser commands (no SROS2 here); '
+                     'see HARDWARE.md, "Who can steer it"')
+    return {DISCOVERY_VARIABLE: chosen}, lines
 
 
 def parse_overrides(texts: list[str]) -> dict[str, Any]:
@@ -186,14 +218,16 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
     checkpoint = ''
     if args.checkpoint is not None:
         path = args.checkpoint.resolve()
-        if not path.parent.is_dir():
-            raise FlyError(f'--checkpoint: directory of {args.checkpoint} does not exist')
+        try:
+            check_writable(path)
+        except OSError as error:
+            raise FlyError(f'--checkpoint: cannot write {args.checkpoint}: '
+                           f'{error.strerror or error}') from None
         try:
             load_checkpoint(path, plan_digest(plan), target_en_m, log=notes.append)
-        except ValueError as error:
-            raise FlyError(f'--checkpoint: {error}') from None
-        except OSError as error:
-            raise FlyError(f'--checkpoint: cannot read {path}: {error.strerror}') from None
+        except (OSError, ValueError) as error:
+            notes.append(f'{error}: the guidance moves it aside and resumes (the input count '
+                         'unknown: the whole budget counted as spent)')
         checkpoint = str(path)
 
     guidance: dict[str, Any] = {
@@ -203,6 +237,7 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
         'heading_topic': args.heading_topic, 'check_target': True,
         'expected_target_latitude_deg': float(lat),
         'expected_target_longitude_deg': float(lon), 'checkpoint_file': checkpoint,
+        'plan_digest': plan_digest(plan),
     }
     guidance.update(overrides)
     from agas_guidance.laws import format_law_params, LawError
@@ -234,7 +269,9 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
         foxglove = {'port': int(port), 'host': str(args.foxglove_host), 'use_sim_time': False}
     return FlyProfile(summary, args.namespace, args.domain_id, args.run_dir, guidance,
                       planner, args.max_restarts, notes, foxglove,
-                      view=not getattr(args, 'no_view', False))
+                      view=not getattr(args, 'no_view', False),
+                      default_checkpoint=args.checkpoint is None
+                      and 'checkpoint_file' not in overrides)
 
 
 def visualization_params(profile: FlyProfile) -> dict[str, Any]:
@@ -254,19 +291,35 @@ def _write_params(path: Path, params: Mapping[str, Any]) -> Path:
 
 
 class FlyMonitor(Node):
-    """Prints the guidance's mode changes, riser command changes and faults."""
+    """Prints the guidance's mode changes, riser command changes and faults.
+
+    Only the guidance commands: a second publisher on ``riser_command`` is a fault line
+    (and its clearing), and a RiserCommand is printed as the guidance's only when the
+    guidance's status of the same stamp and input count arrives (the guidance publishes
+    both for every decision); a command with no such status within
+    ``FOREIGN_COMMAND_S`` is reported once as not sent by the guidance.
+    """
+
+    FOREIGN_COMMAND_S = 2.0
 
     def __init__(self, context: Context, namespace: str, say: Callable[[str], None]) -> None:
         super().__init__(MONITOR_NAME, namespace=namespace, context=context,
                          start_parameter_services=False)
         self._say = say
+        self._namespace = namespace
         self._mode: int | None = None
         self._phase: int | None = None
         self._released: str | None = None
         self._faults = FaultLog()
+        self.max_inputs_used = 0
+        self._statuses: dict[int, int] = {}  # stamp (ns) -> inputs used, of the guidance
+        self._pending: dict[int, tuple[RiserCommand, float]] = {}
+        self._publishers: tuple[str, ...] = ()
+        self._foreign_reported = False
         deep = listening_qos(QOS_COMMAND, depth=100)
         self.create_subscription(GuidanceStatus, TOPIC_STATUS, self._on_status, deep)
-        self.create_subscription(RiserCommand, TOPIC_RISER_COMMAND, self._on_command, deep)
+        self._command_sub = self.create_subscription(RiserCommand, TOPIC_RISER_COMMAND,
+                                                     self._on_command, deep)
 
     def _on_status(self, msg: GuidanceStatus) -> None:
         if msg.phase != self._phase:
@@ -281,13 +334,64 @@ class FlyMonitor(Node):
                       f'{msg.inputs_used} inputs used')
         for line in self._faults.update(msg.faults):
             self._say(line)
+        stamp = _stamp_ns(msg.header.stamp)
+        self._statuses[stamp] = int(msg.inputs_used)
+        while len(self._statuses) > 200:
+            del self._statuses[next(iter(self._statuses))]
+        self._match(stamp)
 
     def _on_command(self, msg: RiserCommand) -> None:
-        flags = (msg.release_a, msg.release_b, msg.release_c, msg.release_d)
-        released = ''.join(name for name, on in zip(RISER_NAMES, flags) if on) or 'none'
+        stamp = _stamp_ns(msg.header.stamp)
+        self._pending[stamp] = (msg, time.monotonic())
+        self._match(stamp)
+
+    def _match(self, stamp: int) -> None:
+        """Print a command once the guidance's status of its stamp has confirmed it."""
+        if stamp not in self._pending or stamp not in self._statuses:
+            return
+        msg, _ = self._pending[stamp]
+        if msg.inputs_used != self._statuses[stamp]:
+            return  # not the guidance's (its status counts otherwise): reported by check()
+        del self._pending[stamp]
+        self.max_inputs_used = max(self.max_inputs_used, int(msg.inputs_used))
+        released = _released(msg)
         if released != self._released:
             self._released = released
             self._say(f'risers released: {released} ({msg.inputs_used} inputs used)')
+
+    def check(self) -> None:
+        """Report riser-command publishers other than the guidance, and foreign commands."""
+        topic = self._command_sub.topic_name
+        infos = self.get_publishers_info_by_topic(topic)
+        names = tuple(sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos))
+        if names != self._publishers:
+            ours = f'{self._namespace.rstrip("/")}/{GUIDANCE_NAME}'
+            if len(names) > 1 or (names and names != (ours,)):
+                self._say(f'fault: {len(names)} publishers on {topic} ({", ".join(names)}): '
+                          'only the guidance may command the risers')
+            elif len(self._publishers) > 1 or (self._publishers
+                                               and self._publishers != (ours,)):
+                self._say(f'cleared: {len(names)} publishers on {topic}')
+            self._publishers = names
+        now = time.monotonic()
+        for stamp, (msg, received) in list(self._pending.items()):
+            if now - received < self.FOREIGN_COMMAND_S:
+                continue
+            del self._pending[stamp]
+            if not self._foreign_reported:
+                self._foreign_reported = True
+                self._say(f'fault: a riser command not sent by the guidance: released '
+                          f'{_released(msg)} ({msg.inputs_used} inputs used), stamp '
+                          f'{stamp / 1e9:.3f} s; later ones are not reported')
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _released(msg: RiserCommand) -> str:
+    flags = (msg.release_a, msg.release_b, msg.release_c, msg.release_d)
+    return ''.join(name for name, on in zip(RISER_NAMES, flags) if on) or 'none'
 
 
 class FlySupervisor:
@@ -308,6 +412,7 @@ class FlySupervisor:
         self.starts: dict[str, int] = {}
         self.commands: dict[str, list[str]] = {}
         self.logs = Path()
+        self.monitor: FlyMonitor | None = None
 
     def say(self, text: str) -> None:
         """One line on stdout and in the run directory's ``fly.log``.
@@ -338,7 +443,11 @@ class FlySupervisor:
     def _start(self, name: str, env: Mapping[str, str]) -> None:
         count = self.starts.get(name, 0)
         log_path = self.logs / (f'{name}.log' if count == 0 else f'{name}.restart{count}.log')
-        proc = ManagedProcess(name, self.commands[name], env, log_path=log_path)
+        command = list(self.commands[name])
+        if name == GUIDANCE_NAME and self.monitor is not None and count > 0:
+            # The commands heard before the restart count too (persistence.resume_inputs_used).
+            command += ['-p', f'reported_inputs_used:={self.monitor.max_inputs_used}']
+        proc = ManagedProcess(name, command, env, log_path=log_path)
         self.processes[name] = proc
         self.starts[name] = count + 1
         self.say(f'started {name:<20} pid {proc.pid:<7} log {log_path}')
@@ -372,6 +481,8 @@ class FlySupervisor:
             self.logs = root / 'logs'
             self.logs.mkdir(parents=True, exist_ok=True)
             self._log = open(root / 'fly.log', 'a', encoding='utf-8')
+            if profile.default_checkpoint:
+                profile.guidance['checkpoint_file'] = str((root / DEFAULT_CHECKPOINT).resolve())
             nodes = [(PLANNER_NAME, PLANNER_MODULE, profile.planner),
                      (GUIDANCE_NAME, GUIDANCE_MODULE, profile.guidance)]
             if profile.view:
@@ -392,6 +503,8 @@ class FlySupervisor:
         if profile.domain_id is not None:
             env['ROS_DOMAIN_ID'] = str(profile.domain_id)
         env['PYTHONUNBUFFERED'] = '1'
+        discovery, discovery_lines = discovery_settings(env)
+        env.update(discovery)
         domain_id = int(env.get('ROS_DOMAIN_ID') or 0)
         g = profile.guidance
         self.say(profile.summary)
@@ -399,7 +512,7 @@ class FlySupervisor:
                  f'{g["fix_topic"]}, heading {g["heading_source"]} on '
                  f'{g["heading_topic"] or "its default topic"} ({g["sensor_qos"]} QoS); '
                  f'checkpoint {g["checkpoint_file"] or "none"}; run directory {root}')
-        for note in profile.notes:
+        for note in discovery_lines + profile.notes:
             self.say(note)
         context = Context()
         code = EXIT_OK
@@ -408,9 +521,11 @@ class FlySupervisor:
         monitor: FlyMonitor | None = None
         executor: SingleThreadedExecutor | None = None
         try:
-            rclpy.init(context=context, domain_id=domain_id,
-                       signal_handler_options=SignalHandlerOptions.NO)
-            monitor = FlyMonitor(context, profile.namespace, self.say)
+            with ros_environ(env):  # DDS reads the discovery range when it starts
+                rclpy.init(context=context, domain_id=domain_id,
+                           signal_handler_options=SignalHandlerOptions.NO)
+                monitor = FlyMonitor(context, profile.namespace, self.say)
+            self.monitor = monitor
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(monitor)
             for name, _module, _params in nodes:
@@ -419,8 +534,12 @@ class FlySupervisor:
                 self.say(f'live view: in Foxglove open a Foxglove WebSocket connection to '
                          f'ws://{profile.foxglove["host"]}:{profile.foxglove["port"]} '
                          '(layout: tools/foxglove/agas_layout.json)')
+            next_check_s = 0.0
             while True:
                 self.stop.spin_once(executor, 0.1)
+                if time.monotonic() >= next_check_s:
+                    monitor.check()
+                    next_check_s = time.monotonic() + 1.0
                 self._supervise(env)
                 if self.hung_up and not reported_hangup:
                     reported_hangup = True

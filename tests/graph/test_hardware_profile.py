@@ -18,9 +18,9 @@ one per heading form. Checked:
   checkpoint: the same input count, no riser counted twice, every later command equal to
   the core's decision from the checkpointed state; with the paper's law and with
   ``--law wind_ipp`` (whose wind-filter state is in the checkpoint);
-* a plan for another target, a malformed plan file and a corrupt checkpoint are refused
-  at start-up with one line and exit code 2, and a plan for another target arriving on
-  the wire is reported BAD_PLAN without a command.
+* a plan for another target, a malformed plan file and a checkpoint path that cannot be
+  written are refused at start-up with one line and exit code 2, and a plan for another
+  target arriving on the wire is reported BAD_PLAN without a command.
 """
 
 from __future__ import annotations
@@ -553,9 +553,9 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
                       record.origin.alt_m)  # the same plan, 5 km north: another drop zone
     other = tmp_path / 'other_target.json'
     write_plan_file(other, PlanRecord(record.plan, moved, record.canopy, 'elsewhere'))
-    malformed, corrupt = tmp_path / 'malformed.json', tmp_path / 'corrupt.checkpoint.json'
+    malformed = tmp_path / 'malformed.json'
     malformed.write_text('{"altitude_m": [1200.0, 0.0], "east_m": [')
-    corrupt.write_text('{"format": "agas_guidance_checkpoint", "version": 1, "plan_id"')
+    unwritable = '/proc/agas_guidance_checkpoint.json'  # even root cannot create it there
     fly = [sys.executable, '-m', 'agas_tools.cli', 'fly']
     guidance = [sys.executable, '-m', 'agas_guidance.guidance_node', '--ros-args']
     busy = socket.create_server(('127.0.0.1', 0))  # a port the Foxglove server cannot have
@@ -564,12 +564,12 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
         (fly + ['--plan', str(other), '--target', repr(float(target_lat)),
                 repr(float(target_lon))], 'agas fly: error:', 'm from --target'),
         (fly + ['--plan', str(malformed)], 'agas fly: error:', 'not valid json'),
-        (fly + ['--plan', str(drop.plan_file), '--checkpoint', str(corrupt)],
-         'agas fly: error:', 'is corrupt'),
+        (fly + ['--plan', str(drop.plan_file), '--checkpoint', unwritable],
+         'agas fly: error:', 'cannot write'),
         (fly + ['--plan', str(drop.plan_file), '-p', 'lockstep:=true'], 'agas fly: error:',
          'set by the hardware profile'),
-        (guidance + ['-p', f'checkpoint_file:={corrupt}'], 'guidance_controller: error:',
-         'is corrupt'),
+        (guidance + ['-p', f'checkpoint_file:={unwritable}'], 'guidance_controller: error:',
+         'cannot write'),
         (guidance + ['-p', 'lockstep:=true', '-p', 'heading_source:=compass_hdg'],
          'guidance_controller: error:', 'carries no stamp'),
         (guidance + ['-p', 'heading_source:=gyro'], 'guidance_controller: error:',
