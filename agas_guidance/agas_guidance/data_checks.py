@@ -750,7 +750,7 @@ class FixCheck:
         return FixVerdict(usable=True, faults=Fault.NONE)
 
     def _refused(self, faults: Fault, now: float) -> FixVerdict:
-        """The verdict of a refused fix (STALE_FIX added when no fix was accepted lately)."""
+        """Return the verdict of a refused fix (STALE_FIX added when none was accepted lately)."""
         if self.stale(now):
             faults |= Fault.STALE_FIX
         return FixVerdict(usable=False, faults=faults)
@@ -793,7 +793,7 @@ class FixCheck:
                         and abs(float(point.enu_m[2] - reference.enu_m[2])) <= bound_v)
 
     def _motion_faults(self, point: _Point) -> Fault:
-        """The motion-model checks of a GUIDING fix (see the module docstring)."""
+        """Return the faults of the motion-model checks of a GUIDING fix (module docstring)."""
         params = self.params
         track = self._track
         if track is not None and point.stamp_s - track.stamp_s > params.fix_timeout_s:

@@ -745,7 +745,7 @@ class GuidanceControllerNode(Node):
 
     def _books_only(self, checkpoint_inputs: int | None, reported: int | None,
                     why: str) -> Any:
-        """The initial state with the input count of ``resume_inputs_used`` (logged)."""
+        """Return the initial state with the input count of ``resume_inputs_used`` (logged)."""
         inputs, source = resume_inputs_used(checkpoint_inputs, reported,
                                             self._params.budget_inputs)
         self.get_logger().error(f'{why}; guidance resumes with {inputs} inputs used '

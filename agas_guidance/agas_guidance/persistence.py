@@ -508,11 +508,9 @@ def resume_inputs_used(
     ``(inputs_used, reason)``.
 
     """
-    known = [(int(n), name) for n, name in ((checkpoint_inputs, 'the checkpoint'),
-                                             (reported_inputs, 'the reported count'))
-             if n is not None and int(n) >= 0]
+    sources = ((checkpoint_inputs, 'the checkpoint'), (reported_inputs, 'the reported count'))
+    known = [(int(n), name) for n, name in sources if n is not None and int(n) >= 0]
     if not known:
         return int(budget_inputs), 'unknown: the whole budget counted as spent'
     count, source = max(known)
     return count, f'from {source}' if len(known) == 1 else f'the larger, from {source}'
-

@@ -27,6 +27,9 @@
     expected_target_longitude_deg: 0.0   # expected target, longitude, deg east
     target_tolerance_m: 1.0      # largest plan-target distance from the expected target, m
     checkpoint_file: ''          # save / resume the guidance state here ('' = none)
+    reported_inputs_used: -1     # inputs spent as reported from outside (-1 = nothing reports)
+    plan_digest: ''              # fly only the plan of this digest ('' = any plan)
+    allow_plan_change: false     # accept a plan of another digest once one is flown
     wait_for_subscribers: 0      # decide nothing until this many command subscriptions matched
     law: paper                   # guidance law by name: paper, none, wind_ipp or a plug-in's
     law_params: ''               # its parameters, 'KEY=VALUE,KEY=VALUE' ('' = its defaults)
@@ -48,3 +51,16 @@
     max_plan_distance_m: 5000.0  # farther from the plan: fault, steers nothing, m
     arm_at_start: lockstep       # lockstep (simulation only), always, never
     arm_topic: guidance/arm      # std_msgs/Bool arm (true) / disarm (false)
+    # Plausibility of the fixes (agas_guidance.data_checks; defaults and reasons in
+    # DataCheckParams, agas_tools/HARDWARE.md)
+    max_fix_age_s: 2.0           # a fix stamped longer ago than this is too old, s
+    max_horizontal_sd_m: 50.0    # larger horizontal sd (known covariance): refused, m
+    height_margin_m: 300.0       # GUIDING: height within the plan's range plus this, m
+    frozen_altitude_s: 3.0       # GUIDING: altitude unchanged this long: frozen (2-D fix), s
+    frozen_altitude_m: 0.1       # ... unchanged: within this, m
+    canopy_airspeed_max_m_s: 8.0 # the canopy's largest airspeed, m/s
+    wind_error_max_m_s: 5.0      # largest wind error against the plan's forecast, m/s
+    speed_baseline_s: 3.0        # GUIDING: baseline of the walk-off check, s
+    max_vertical_speed_m_s: 15.0 # GUIDING: fix-to-fix vertical speed bound, m/s
+    motion_sigmas: 5.0           # GPS allowance of the motion model, sds of a fix difference
+    unknown_sd_m: 33.2           # per-axis sd assumed without a covariance, m

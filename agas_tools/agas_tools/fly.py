@@ -314,7 +314,7 @@ class FlyMonitor(Node):
         self.max_inputs_used = 0
         self._statuses: dict[int, int] = {}  # stamp (ns) -> inputs used, of the guidance
         self._pending: dict[int, tuple[RiserCommand, float]] = {}
-        self._publishers: tuple[str, ...] = ()
+        self._command_publishers: tuple[str, ...] = ()
         self._foreign_reported = False
         deep = listening_qos(QOS_COMMAND, depth=100)
         self.create_subscription(GuidanceStatus, TOPIC_STATUS, self._on_status, deep)
@@ -364,15 +364,17 @@ class FlyMonitor(Node):
         topic = self._command_sub.topic_name
         infos = self.get_publishers_info_by_topic(topic)
         names = tuple(sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos))
-        if names != self._publishers:
-            ours = f'{self._namespace.rstrip("/")}/{GUIDANCE_NAME}'
-            if len(names) > 1 or (names and names != (ours,)):
+        if names != self._command_publishers:
+            ours = (f'{self._namespace.rstrip("/")}/{GUIDANCE_NAME}',)
+
+            def foreign(publishers: tuple[str, ...]) -> bool:
+                return len(publishers) > 1 or bool(publishers and publishers != ours)
+            if foreign(names):
                 self._say(f'fault: {len(names)} publishers on {topic} ({", ".join(names)}): '
                           'only the guidance may command the risers')
-            elif len(self._publishers) > 1 or (self._publishers
-                                               and self._publishers != (ours,)):
+            elif foreign(self._command_publishers):
                 self._say(f'cleared: {len(names)} publishers on {topic}')
-            self._publishers = names
+            self._command_publishers = names
         now = time.monotonic()
         for stamp, (msg, received) in list(self._pending.items()):
             if now - received < self.FOREIGN_COMMAND_S:

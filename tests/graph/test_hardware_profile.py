@@ -25,6 +25,7 @@ one per heading form. Checked:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 import json
 import math
@@ -440,20 +441,30 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
 # --------------------------------------------------------------------------- restart
 
 
-@pytest.mark.parametrize('law', ('paper', 'wind_ipp'))
+@pytest.mark.parametrize(('law', 'checkpoint_mode'), (
+    ('paper', 'given'), ('wind_ipp', 'default'), ('paper', 'corrupt')))
 def test_killed_guidance_resumes_from_its_checkpoint(
-        ros_sandbox: RosSandbox, listener_node, drop: Drop, tmp_path: Path, law: str) -> None:
+        ros_sandbox: RosSandbox, listener_node, drop: Drop, tmp_path: Path, law: str,
+        checkpoint_mode: str) -> None:
     """SIGKILL mid-drop: agas fly restarts it; same input count, nothing counted twice.
 
     With ``--law wind_ipp`` the law flies on the driver topics and its own state (the wind
-    filter) is checkpointed: the restarted node decides as the core resumed from it.
+    filter) is checkpointed: the restarted node decides as the core resumed from it; that
+    run uses the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in
+    the run directory). ``corrupt``: the checkpoint is corrupted while the node is down
+    (issue 16): the restarted node moves it aside and resumes with the input count agas
+    fly heard; agas fly flies on. That run also has an intruder publish another plan
+    (the same target, the track shifted 300 m) and a riser command: the pinned plan flies
+    on, the plan is refused once, and agas fly reports the second command publisher and
+    does not print the intruder's command as the guidance's.
     """
     node, spin = listener_node
-    checkpoint = tmp_path / 'guidance.checkpoint.json'
     run_dir = tmp_path / 'run'
-    fly = start_fly(ros_sandbox, 'fly', drop.plan_file, run_dir, '--checkpoint',
-                    str(checkpoint), '--heading-topic', HEADING_FORMS['quaternion'],
-                    '--law', law)
+    checkpoint = (tmp_path / 'guidance.checkpoint.json' if checkpoint_mode == 'given'
+                  else run_dir / 'guidance_checkpoint.json')
+    given = ('--checkpoint', str(checkpoint)) if checkpoint_mode == 'given' else ()
+    fly = start_fly(ros_sandbox, 'fly', drop.plan_file, run_dir, *given,
+                    '--heading-topic', HEADING_FORMS['quaternion'], '--law', law)
     listener = GuidanceListener('/agas').attach(node)
     wait_for_plan(run_dir / 'logs' / 'guidance_controller.log', spin, fly)
     wait_for(listener.matched, 30.0, spin, 'the guidance command and status topics')
@@ -468,6 +479,18 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     saved = GuidanceCheckpoint(**{k: v for k, v in json.loads(checkpoint.read_text()).items()
                                   if k not in ('format', 'version')})
     assert saved.law == law
+    if checkpoint_mode == 'corrupt':
+        heard = max(c.inputs_used for c in listener.commands)
+        checkpoint.write_text('{"format": "agas_guidance_checkpoint", "version": 1, "pla')
+        intruder = intrude(ros_sandbox, node, drop, tmp_path)
+
+        def fake_command_sent() -> bool:  # once agas fly's monitor hears the intruder
+            publisher = intruder['publisher']
+            if publisher.get_subscription_count() < 2:  # this listener and agas fly's
+                return False
+            publisher.publish(intruder['fake'])
+            return True
+        wait_for(fake_command_sent, 30.0, spin, "agas fly's monitor to hear the intruder")
     wait_for(lambda: driver.poll() is not None, 60.0, spin, 'the driver to finish')
     assert driver.poll() == 0, driver.log_tail()
     sent = {r['stamp_ns']: r for r in read_jsonl(sent_log) if 'step' in r}
@@ -484,6 +507,9 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     assert re.search(r'guidance_controller \(pid \d+\) died: exit code -9 \(killed by '
                      r'SIGKILL\); restarting', out), out
     restarted = log_lines(run_dir / 'logs' / 'guidance_controller.restart1.log')
+    if checkpoint_mode == 'corrupt':
+        check_corrupt_restart(restarted, out, checkpoint, heard, listener, killed_ns, intruder)
+        return
     assert any(f'resuming from checkpoint {checkpoint}: {saved.inputs_used} inputs used'
                in line for line in restarted), restarted
     # Write-ahead: the checkpoint counts at least every input commanded before the kill.
@@ -642,3 +668,47 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
         assert proc.returncode == EXIT_CONFIG_ERROR, (cmd, out, err)
         assert 'Traceback' not in err and len(ours) == 1, (cmd, err)
         assert expected.lower() in ours[0].lower(), (cmd, ours[0])
+
+
+def intrude(sandbox: RosSandbox, node: Node, drop: Drop, tmp_path: Path) -> dict[str, Any]:
+    """Another process publishes a plan (same target, track 300 m east) and a command."""
+    record = read_plan_file(drop.plan_file)
+    plan = record.plan
+    shifted = dataclasses.replace(plan, east_m=plan.east_m + 300.0,
+                                  carp_en_m=plan.carp_en_m + [300.0, 0.0])
+    other = tmp_path / 'intruder_plan.json'
+    write_plan_file(other, PlanRecord(shifted, record.origin, record.canopy, record.plan_id))
+    planner = sandbox.start_python('intruder', '-m', 'agas_guidance.planner_node',
+                                   '--ros-args', '-r', '__ns:=/agas', '-r', '__node:=intruder',
+                                   '-p', f'plan_file:={other}')
+    command = node.create_publisher(RiserCommand, '/agas/guidance/riser_command',
+                                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    fake = RiserCommand(release_a=True, release_b=True, release_c=True, release_d=True,
+                        inputs_used=999)
+    fake.header.stamp = ns_to_stamp(node.get_clock().now().nanoseconds)
+    return {'planner': planner, 'publisher': command, 'fake': fake,
+            'digest': plan_digest(shifted), 'pinned': plan_digest(plan)}
+
+
+def check_corrupt_restart(restarted: list[str], out: str, checkpoint: Path, heard: int,
+                          listener: GuidanceListener, killed_ns: int,
+                          intruder: dict[str, Any]) -> None:
+    """The facts of the corrupted-checkpoint restart and of the intruder (see the test)."""
+    moved = [line for line in restarted if line.startswith('cannot resume: checkpoint')]
+    assert len(moved) == 1 and 'is corrupt' in moved[0], restarted
+    assert f'guidance resumes with {heard} inputs used (from the reported count)' in moved[0]
+    assert list(checkpoint.parent.glob(f'{checkpoint.name}.corrupt-*')), moved
+    assert json.loads(checkpoint.read_text())['inputs_used'] >= heard  # written again
+    after = [s for s in listener.statuses if stamp_to_ns(s.header.stamp) > killed_ns]
+    assert after and min(s.inputs_used for s in after) >= heard
+    assert any(s.faults == 0 for s in after)  # guidance resumed: good decisions again
+    refused = [line for line in restarted
+               if line.startswith(f'fault: bad plan (plan {intruder["digest"]} is not the '
+                                  f'pinned plan {intruder["pinned"]})')]
+    assert len(refused) == 1, restarted  # logged once
+    assert 'fault: bad plan' in out
+    assert re.search(r'fault: 2 publishers on /agas/guidance/riser_command', out), out
+    assert 'fault: a riser command not sent by the guidance: released ABCD (999 inputs' in out
+    assert 'risers released: ABCD (999 inputs used)' not in out
+    assert intruder['planner'].stop() == 0
+
