@@ -40,10 +40,10 @@ from agas_guidance.data_checks import DataCheckParams, FaultLog
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.guidance_node import GuidanceNodeConfig
 from agas_guidance.persistence import check_writable, load_checkpoint, plan_digest
-from agas_guidance.plan_messages import read_plan_file
+from agas_guidance.plan_messages import PlanRecord, read_plan_file
 from agas_msgs.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAND
-from agas_msgs.conventions import TOPIC_STATUS
-from agas_msgs.msg import GuidanceStatus, RiserCommand
+from agas_msgs.conventions import QOS_PLAN, TOPIC_PLAN, TOPIC_STATUS
+from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_msgs.node_support import StopSignals
 from agas_tools.processes import describe_exit, ManagedProcess, ros_environ, stop_all
 import rclpy
@@ -302,11 +302,14 @@ class FlyMonitor(Node):
 
     FOREIGN_COMMAND_S = 2.0
 
-    def __init__(self, context: Context, namespace: str, say: Callable[[str], None]) -> None:
+    def __init__(self, context: Context, namespace: str, say: Callable[[str], None],
+                 pinned_digest: str = '') -> None:
         super().__init__(MONITOR_NAME, namespace=namespace, context=context,
                          start_parameter_services=False)
         self._say = say
         self._namespace = namespace
+        self._pinned = pinned_digest
+        self._foreign_plans: set[str] = set()
         self._mode: int | None = None
         self._phase: int | None = None
         self._released: str | None = None
@@ -320,6 +323,20 @@ class FlyMonitor(Node):
         self.create_subscription(GuidanceStatus, TOPIC_STATUS, self._on_status, deep)
         self._command_sub = self.create_subscription(RiserCommand, TOPIC_RISER_COMMAND,
                                                      self._on_command, deep)
+        if pinned_digest:
+            self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan, QOS_PLAN)
+
+    def _on_plan(self, msg: PlannedTrajectory) -> None:
+        """Report, once per digest, a plan on the wire that is not the pinned one."""
+        try:
+            digest = plan_digest(PlanRecord.from_msg(msg).plan)
+        except ValueError as error:
+            digest = f'unreadable ({error})'
+        if digest == self._pinned or digest in self._foreign_plans:
+            return
+        self._foreign_plans.add(digest)
+        self._say(f'fault: another plan on {TOPIC_PLAN} ({digest}, id {msg.plan_id!r}): the '
+                  f'guidance flies only the pinned plan {self._pinned}')
 
     def _on_status(self, msg: GuidanceStatus) -> None:
         if msg.phase != self._phase:
@@ -526,7 +543,8 @@ class FlySupervisor:
             with ros_environ(env):  # DDS reads the discovery range when it starts
                 rclpy.init(context=context, domain_id=domain_id,
                            signal_handler_options=SignalHandlerOptions.NO)
-                monitor = FlyMonitor(context, profile.namespace, self.say)
+                monitor = FlyMonitor(context, profile.namespace, self.say,
+                                     str(profile.guidance.get('plan_digest', '')))
             self.monitor = monitor
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(monitor)

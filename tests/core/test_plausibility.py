@@ -79,7 +79,7 @@ class Flown:
 
     @property
     def seen(self) -> Fault:
-        """Every fault bit reported at least once."""
+        """Return every fault bit reported at least once."""
         out = Fault.NONE
         for f in self.faults:
             out |= f
@@ -88,13 +88,13 @@ class Flown:
 
 @pytest.fixture(scope='module')
 def record() -> PlanRecord:
-    """The plan: a C-9 from 1,200 m in the synthetic flights' wind."""
+    """Return the plan: a C-9 from 1,200 m in the synthetic flights' wind."""
     return main_canopy_plan(single_stage_drop(np.random.default_rng(3)))
 
 
 def on_plan(record: PlanRecord, rate_hz: float, seed: int = 7, from_m: float = 1200.0,
             to_m: float = 0.0) -> list[Fix]:
-    """A stream that flies the plan exactly (plus the receiver's error), between heights."""
+    """Return a stream flying the plan exactly (plus a receiver's error), between heights."""
     plan = record.plan
     t_from, t_to = (float(np.interp(-h, -plan.altitude_m[0], plan.t_s[0]))
                     for h in (from_m, to_m))
@@ -162,7 +162,7 @@ Change = Callable[[list[Fix]], list[Fix]]
 
 def scenario(record: PlanRecord, rate_hz: float, change: Change, fault: Fault,
              **heights: float) -> Flown:
-    """The facts every scenario shares (``heights``: of ``on_plan``); the new gate's run."""
+    """Check what every scenario shares (``heights``: of ``on_plan``); the new run."""
     stream = change(on_plan(record, rate_hz, **heights))
     before = fly(record, stream, old=True)
     now = fly(record, stream)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+import time
 from typing import Any, Callable, Iterator
 
 from agas_guidance.batch import plan_scenarios
@@ -199,11 +200,17 @@ def test_guidance_node_without_lockstep_uses_the_latest_heading(ros_sandbox) -> 
         plan_pub.publish(PlanRecord(plan, origin, 'c9', 'test').to_msg())
         wait_for(h.matched, 10.0, spin, 'matching')
         wait_for(lambda: guidance._controller is not None, 10.0, spin, 'the plan')
+        # A driver stamps on the clock the node decides on (wall time): a fix stamped
+        # long ago is refused as too old (FAULT_OLD_FIX).
+        now_ns = time.time_ns()
+        fixes[0].header.stamp, headings[2].header.stamp = (ns_to_stamp(now_ns),
+                                                           ns_to_stamp(now_ns + 1_000_000))
         fix_pub.publish(fixes[0])
         wait_for(lambda: len(commands) == 1 and len(statuses) == 1, 10.0, spin,
                  'the decision without a heading')
         heading_pub.publish(headings[2])
         wait_for(lambda: guidance._latest_heading is not None, 10.0, spin, 'the heading')
+        fixes[1].header.stamp = ns_to_stamp(time.time_ns())  # fresh when it is sent
         fix_pub.publish(fixes[1])
         wait_for(lambda: len(commands) == 2 and len(statuses) == 2, 10.0, spin,
                  'the decision with the latest heading')

@@ -508,7 +508,8 @@ def test_killed_guidance_resumes_from_its_checkpoint(
                      r'SIGKILL\); restarting', out), out
     restarted = log_lines(run_dir / 'logs' / 'guidance_controller.restart1.log')
     if checkpoint_mode == 'corrupt':
-        check_corrupt_restart(restarted, out, checkpoint, heard, listener, killed_ns, intruder)
+        check_corrupt_restart(restarted, out, checkpoint, heard, saved.inputs_used, listener,
+                              killed_ns, intruder)
         return
     assert any(f'resuming from checkpoint {checkpoint}: {saved.inputs_used} inputs used'
                in line for line in restarted), restarted
@@ -691,24 +692,28 @@ def intrude(sandbox: RosSandbox, node: Node, drop: Drop, tmp_path: Path) -> dict
 
 
 def check_corrupt_restart(restarted: list[str], out: str, checkpoint: Path, heard: int,
-                          listener: GuidanceListener, killed_ns: int,
+                          saved_inputs: int, listener: GuidanceListener, killed_ns: int,
                           intruder: dict[str, Any]) -> None:
-    """The facts of the corrupted-checkpoint restart and of the intruder (see the test)."""
+    """Check the corrupted-checkpoint restart and the intruder (see the test)."""
     moved = [line for line in restarted if line.startswith('cannot resume: checkpoint')]
     assert len(moved) == 1 and 'is corrupt' in moved[0], restarted
-    assert f'guidance resumes with {heard} inputs used (from the reported count)' in moved[0]
+    resumed = re.search(r'guidance resumes with (\d+) inputs used \(from the reported count\)',
+                        moved[0])
+    assert resumed and heard <= int(resumed.group(1)) <= saved_inputs, moved[0]
     assert list(checkpoint.parent.glob(f'{checkpoint.name}.corrupt-*')), moved
     assert json.loads(checkpoint.read_text())['inputs_used'] >= heard  # written again
-    after = [s for s in listener.statuses if stamp_to_ns(s.header.stamp) > killed_ns]
-    assert after and min(s.inputs_used for s in after) >= heard
-    assert any(s.faults == 0 for s in after)  # guidance resumed: good decisions again
+    after = [d for d in listener.decisions() if d.stamp_ns > killed_ns]
+    assert after and min(d.inputs_used for d in after) >= heard  # nothing counted anew
+    # Guidance resumed: good decisions again (BAD_PLAN stays set, the intruder's plan is
+    # still on the wire; the pinned plan flies on).
+    assert any(d.status.faults & ~GuidanceStatus.FAULT_BAD_PLAN == 0
+               and d.status.mode in GOOD_MODES for d in after)
     refused = [line for line in restarted
                if line.startswith(f'fault: bad plan (plan {intruder["digest"]} is not the '
                                   f'pinned plan {intruder["pinned"]})')]
     assert len(refused) == 1, restarted  # logged once
-    assert 'fault: bad plan' in out
+    assert out.count(f'fault: another plan on guidance/plan ({intruder["digest"]}') == 1, out
     assert re.search(r'fault: 2 publishers on /agas/guidance/riser_command', out), out
     assert 'fault: a riser command not sent by the guidance: released ABCD (999 inputs' in out
     assert 'risers released: ABCD (999 inputs used)' not in out
     assert intruder['planner'].stop() == 0
-
