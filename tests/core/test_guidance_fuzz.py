@@ -123,16 +123,27 @@ fix_messages = st.one_of(garbage_fixes, plausible_fixes)
 headings = st.one_of(st.none(), numbers, st.floats(0.0, 360.0))
 
 
+covariances = st.one_of(st.none(), st.lists(numbers, max_size=10))
+
+
 @settings(max_examples=EXAMPLES, deadline=None)
-@given(st.lists(fix_messages, min_size=1, max_size=20))
+@given(st.lists(st.tuples(fix_messages, covariances, st.one_of(st.integers(-1, 4), numbers),
+                          st.booleans()), min_size=1, max_size=20))
 def test_fix_check_never_raises_and_is_consistent(messages: list[tuple]) -> None:
-    """Any fix stream: no exception; usable <=> no fault; usable fixes are valid fixes."""
+    """Any fix stream (covariance, GUIDING or not): no exception; usable <=> no fault."""
     check = FixCheck(DataCheckParams())
+    altitude = np.linspace(1000.0, 0.0, 101)  # a straight descent drifting (3, -1) m/s
+    fall_s = (1000.0 - altitude) / 7.6
+    check.set_plan(Plan(altitude_m=altitude[None], t_s=fall_s[None], east_m=[3.0 * fall_s],
+                        north_m=[-1.0 * fall_s], release_altitude_m=[1000.0],
+                        carp_en_m=[[0.0, 0.0]], target_en_m=[[3.0 * fall_s[-1],
+                                                              -fall_s[-1]]]))
     now, last_usable_stamp = 0.0, -math.inf
-    for status, lat, lon, alt, stamp, step, enu in messages:
+    for (status, lat, lon, alt, stamp, step, enu), cov, cov_type, guiding in messages:
         now += step
         stamp = now if stamp == NOW else stamp
-        verdict = check.check(status, lat, lon, alt, stamp, now, enu)
+        verdict = check.check(status, lat, lon, alt, stamp, now, enu, cov, cov_type,
+                              guiding=guiding)
         assert verdict.usable == (verdict.faults == Fault.NONE)
         assert verdict.faults & ~FIX_FAULTS == Fault.NONE
         assert isinstance(check.stale(now), bool)
