@@ -201,10 +201,11 @@ def test_guidance_node_without_lockstep_uses_the_latest_heading(ros_sandbox) -> 
         wait_for(h.matched, 10.0, spin, 'matching')
         wait_for(lambda: guidance._controller is not None, 10.0, spin, 'the plan')
         # A driver stamps on the clock the node decides on (wall time): a fix stamped
-        # long ago is refused as too old (FAULT_OLD_FIX).
+        # long ago is refused as too old (FAULT_OLD_FIX). The first fix 1 s old, so that
+        # the second, stamped when sent, is a decision instant (control_period_s 1 s).
         now_ns = time.time_ns()
-        fixes[0].header.stamp, headings[2].header.stamp = (ns_to_stamp(now_ns),
-                                                           ns_to_stamp(now_ns + 1_000_000))
+        fixes[0].header.stamp, headings[2].header.stamp = (ns_to_stamp(now_ns - PERIOD_NS),
+                                                           ns_to_stamp(now_ns - PERIOD_NS // 2))
         fix_pub.publish(fixes[0])
         wait_for(lambda: len(commands) == 1 and len(statuses) == 1, 10.0, spin,
                  'the decision without a heading')
@@ -221,4 +222,4 @@ def test_guidance_node_without_lockstep_uses_the_latest_heading(ros_sandbox) -> 
                     commands[0].release_d])
     q = headings[2].quaternion
     assert second.heading_deg == float(quaternion_to_heading_deg([q.x, q.y, q.z, q.w]))
-    assert second.mode == GuidanceStatus.MODE_TRACKING and second.faults == 0
+    assert second.mode == GuidanceStatus.MODE_TRACKING and second.faults == 0, second.fault_text
