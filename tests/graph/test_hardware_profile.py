@@ -717,3 +717,20 @@ def check_corrupt_restart(restarted: list[str], out: str, checkpoint: Path, hear
     assert 'fault: a riser command not sent by the guidance: released ABCD (999 inputs' in out
     assert 'risers released: ABCD (999 inputs used)' not in out
     assert intruder['planner'].stop() == 0
+
+
+def test_agas_fly_discovery_defaults_to_localhost_and_warns_when_open() -> None:
+    """Unset: LOCALHOST; the user's choice is kept; SUBNET / SYSTEM_DEFAULT are warned about."""
+    from agas_tools.fly import discovery_settings
+    for environ, chosen, warned in (({}, 'LOCALHOST', False),
+                                    ({'ROS_LOCALHOST_ONLY': '1'}, 'LOCALHOST', False),
+                                    ({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'subnet'}, 'SUBNET', True),
+                                    ({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT'},
+                                     'SYSTEM_DEFAULT', True),
+                                    ({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                                      'ROS_STATIC_PEERS': '192.168.7.2'}, 'LOCALHOST', False)):
+        variables, lines = discovery_settings(environ)
+        assert variables == {'ROS_AUTOMATIC_DISCOVERY_RANGE': chosen}
+        assert any(line.startswith('warning: discovery is open') for line in lines) == warned
+        assert lines[0].startswith(f'discovery {chosen}')
+        assert ('ROS_STATIC_PEERS' in environ) == any('192.168.7.2' in line for line in lines)
