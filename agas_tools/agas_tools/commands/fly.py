@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     'subscribed to a GPS driver and a heading source; print mode changes, '
                     'riser commands and faults; restart a node that dies; stop on Ctrl-C / '
                     'SIGTERM. See agas_tools/HARDWARE.md. Exit code 0 after Ctrl-C or '
-                    'SIGTERM, 2 for a bad plan file, checkpoint or option, 1 if a node '
-                    'keeps dying.')
+                    'SIGTERM, 2 for a bad plan file, an unwritable checkpoint or a bad '
+                    'option, 1 if a node keeps dying.')
     parser.add_argument('--plan', type=Path, required=True, metavar='FILE',
                         help='plan file (JSON / YAML as written by `agas plan`), with its '
                              'origin')
@@ -46,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                              'best effort, hears best-effort and reliable drivers)')
     parser.add_argument('--checkpoint', type=Path, metavar='FILE',
                         help='guidance checkpoint file: saved after every decision, resumed '
-                             'after a restart')
+                             'after a restart (default: guidance_checkpoint.json in the run '
+                             'directory)')
     parser.add_argument('--target', type=float, nargs=2, metavar=('LAT', 'LON'),
                         help='the drop zone target, WGS84 deg: refuse a plan for another '
                              'target (default: the target of --plan)')
