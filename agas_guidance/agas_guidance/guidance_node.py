@@ -53,7 +53,15 @@ simulated drop is released under an open canopy at t = 0). A fix farther than
 Restart: with ``checkpoint_file`` the guidance state (inputs used, risers released, the
 flight phase and the law's own state) is saved atomically after every decision, before the
 command is published, and restored when the plan it belongs to
-(``persistence.plan_digest``) arrives after a restart.
+(``persistence.plan_digest``) arrives after a restart. A path that cannot be written is
+refused at start-up (exit code 2); a corrupt or future-stamped checkpoint is logged,
+moved aside, and guidance resumes with the input count of
+``persistence.resume_inputs_used`` (the larger of the checkpoint's and
+``reported_inputs_used``; the whole budget when neither is known).
+
+Only the planner's plan flies: with ``plan_digest`` a plan of any other digest is refused
+(BAD_PLAN, logged once), and once a plan is flown a plan of another digest is refused
+unless ``allow_plan_change``.
 """
 
 from __future__ import annotations
@@ -61,7 +69,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, replace
 import math
-from pathlib import Path
+import time
 from typing import Any
 
 from agas_common.conventions import (
@@ -117,9 +125,12 @@ from agas_guidance.laws import (
     parse_law_param_texts,
 )
 from agas_guidance.persistence import (
+    check_writable,
     checkpoint_from_state,
     load_checkpoint,
+    move_aside,
     plan_digest,
+    resume_inputs_used,
     save_checkpoint,
     state_from_checkpoint,
 )
@@ -157,6 +168,28 @@ CLOCK_JUMP_BACK_S = 1.0
 """A receive clock that goes back by more than this resets the fix and heading checks, s."""
 
 
+PLAUSIBILITY_PARAMETERS: dict[str, tuple[str, float]] = {
+    'max_fix_age_s': ('a fix stamped longer ago than this (receive clock) is too old, s',
+                      3600.0),
+    'max_horizontal_sd_m': ('a fix whose horizontal sd (position_covariance, when its type '
+                            'is known) exceeds this is refused, m', 1e6),
+    'height_margin_m': ("GUIDING: a fix's height must be within the plan's range plus this, "
+                        'm', 1e5),
+    'frozen_altitude_s': ('GUIDING: an altitude unchanged for this long is frozen (2-D fix), '
+                          's', 600.0),
+    'frozen_altitude_m': ('GUIDING: ... unchanged means within this, m', 1e3),
+    'canopy_airspeed_max_m_s': ("the canopy's largest horizontal airspeed, m/s", 1e3),
+    'wind_error_max_m_s': ("the wind's largest error against the plan's forecast, m/s", 1e3),
+    'speed_baseline_s': ('GUIDING: baseline of the walk-off (too fast) check, s', 600.0),
+    'max_vertical_speed_m_s': ('GUIDING: fix-to-fix vertical speed bound, m/s', 1e4),
+    'motion_sigmas': ('GPS allowance of the motion-model checks, in sds of a fix difference',
+                      1e3),
+    'unknown_sd_m': ('per-axis sd assumed for a fix without a covariance, m', 1e5),
+}
+"""The plausibility thresholds of ``DataCheckParams`` (defaults and reasons there): the
+description and upper bound of each node parameter (all >= 0)."""
+
+
 @dataclass(frozen=True)
 class GuidanceNodeConfig:
     """Parameters of :class:`GuidanceControllerNode` (see ``config/guidance_controller.yaml``)."""
@@ -183,6 +216,9 @@ class GuidanceNodeConfig:
     expected_target_longitude_deg: float = 0.0
     target_tolerance_m: float = DataCheckParams.target_tolerance_m
     checkpoint_file: str = ''
+    reported_inputs_used: int = -1
+    plan_digest: str = ''
+    allow_plan_change: bool = False
     wait_for_subscribers: int = 0
     law: str = 'paper'
     law_params: str = ''
@@ -210,6 +246,17 @@ class GuidanceNodeConfig:
     max_plan_distance_m: float = FlightPhaseParams.max_plan_distance_m
     arm_at_start: str = 'lockstep'
     arm_topic: str = 'guidance/arm'
+    max_fix_age_s: float = DataCheckParams.max_fix_age_s
+    max_horizontal_sd_m: float = DataCheckParams.max_horizontal_sd_m
+    height_margin_m: float = DataCheckParams.height_margin_m
+    frozen_altitude_s: float = DataCheckParams.frozen_altitude_s
+    frozen_altitude_m: float = DataCheckParams.frozen_altitude_m
+    canopy_airspeed_max_m_s: float = DataCheckParams.canopy_airspeed_max_m_s
+    wind_error_max_m_s: float = DataCheckParams.wind_error_max_m_s
+    speed_baseline_s: float = DataCheckParams.speed_baseline_s
+    max_vertical_speed_m_s: float = DataCheckParams.max_vertical_speed_m_s
+    motion_sigmas: float = DataCheckParams.motion_sigmas
+    unknown_sd_m: float = DataCheckParams.unknown_sd_m
 
     @property
     def phases(self) -> FlightPhaseParams:
@@ -254,7 +301,8 @@ class GuidanceNodeConfig:
                 max_future_s=self.max_future_s, max_speed_m_s=self.max_speed_m_s,
                 jump_allowance_m=self.jump_allowance_m,
                 jump_confirm_fixes=self.jump_confirm_fixes,
-                target_tolerance_m=self.target_tolerance_m)
+                target_tolerance_m=self.target_tolerance_m,
+                **{name: getattr(self, name) for name in PLAUSIBILITY_PARAMETERS})
         except ValueError as error:
             raise ConfigError(f'data-check parameters: {error}') from None
 
@@ -330,6 +378,18 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
         checkpoint_file=declare(node, 'checkpoint_file', d.checkpoint_file, 'save the '
                                 'guidance state here after every decision and resume from '
                                 "it after a restart ('' = no checkpoint)"),
+        reported_inputs_used=declare(node, 'reported_inputs_used', d.reported_inputs_used,
+                                     'inputs already spent as reported from outside (the '
+                                     "actuators' count, or agas fly's record of the "
+                                     'commands); resumed as the larger with the checkpoint '
+                                     '(-1 = nothing reports)', min_value=-1,
+                                     max_value=1_000_000),
+        plan_digest=declare(node, 'plan_digest', d.plan_digest, 'fly only the plan with this '
+                            "digest (persistence.plan_digest, 'sha256:...'); any other is "
+                            "refused as BAD_PLAN ('' = any plan)"),
+        allow_plan_change=declare(node, 'allow_plan_change', d.allow_plan_change, 'accept a '
+                                  'plan with another digest after one is flown (false: '
+                                  'refused as BAD_PLAN)'),
         wait_for_subscribers=declare(node, 'wait_for_subscribers', d.wait_for_subscribers,
                                      'decide nothing until this many subscriptions have '
                                      'matched the riser command topic (0 = at once)',
@@ -387,6 +447,9 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
                              choices=ARM_AT_START_CHOICES),
         arm_topic=declare(node, 'arm_topic', d.arm_topic, 'std_msgs/Bool arm (true) / '
                           'disarm (false) signal of the flight stack'),
+        **{name: declare(node, name, float(getattr(d, name)), text, min_value=0.0,
+                         max_value=high)
+           for name, (text, high) in PLAUSIBILITY_PARAMETERS.items()},
     )
     _ = cfg.guidance
     _ = cfg.phases  # validates the combination
@@ -404,19 +467,16 @@ def declare_config(node: Node) -> GuidanceNodeConfig:
 
 
 def _check_checkpoint_file(path: str) -> None:
-    """Refuse a checkpoint that cannot be written or is corrupt (before any plan is known).
+    """Refuse a checkpoint path that cannot be written (a corrupt file is handled at resume).
 
     Raises:
         ConfigError: naming the file.
     """
-    if not Path(path).resolve().parent.is_dir():
-        raise ConfigError(f'checkpoint_file: directory of {path!r} does not exist')
-    try:  # parse and validate only: no plan has that id, so nothing is resumed here
-        load_checkpoint(path, plan_id='\0')
-    except ValueError as error:
-        raise ConfigError(f'checkpoint_file: {error}') from None
+    try:
+        check_writable(path)
     except OSError as error:
-        raise ConfigError(f'checkpoint_file: cannot read {path!r}: {error.strerror}') from None
+        raise ConfigError(f'checkpoint_file: cannot write {path!r}: '
+                          f'{error.strerror or error}') from None
 
 
 class GuidanceControllerNode(Node):
@@ -534,6 +594,15 @@ class GuidanceControllerNode(Node):
             self._refuse_plan(why)
             return
         plan_id = plan_digest(record.plan)
+        pinned = self.config.plan_digest
+        if pinned and plan_id != pinned:
+            self._refuse_plan(f'plan {plan_id} is not the pinned plan {pinned}')
+            return
+        if (self._controller is not None and plan_id != self._plan_id
+                and not self.config.allow_plan_change):
+            self._refuse_plan(f'plan change to {plan_id} refused: flying {self._plan_id} '
+                              '(allow_plan_change is false)')
+            return
         phase_state = None
         if self._controller is not None:
             state = self._controller.state
@@ -552,6 +621,7 @@ class GuidanceControllerNode(Node):
             self._controller.arm([self._arm_signal])
         self._log_phase()
         self._plan_id = plan_id
+        self._fix_check.set_plan(record.plan)
         self._plan_faults, self._plan_why = Fault.NONE, ''
         self._log_faults(self._fault_log.active & ~PLAN_FAULTS)
         self.get_logger().info(f'plan {record.plan_id!r} ({plan_id}) received: CARP '
@@ -586,27 +656,40 @@ class GuidanceControllerNode(Node):
         self._log_faults((self._fault_log.active & ~PLAN_FAULTS) | Fault.BAD_PLAN)
 
     def _resume(self, record: PlanRecord, plan_id: str) -> Any:
-        """Return the guidance state saved for this plan, or None (start fresh)."""
+        """Return the guidance state to resume this plan with, or None (start fresh).
+
+        A checkpoint that cannot be used is moved aside and guidance resumes with the
+        books of ``persistence.resume_inputs_used`` (see persistence's module docstring).
+        """
         path = self.config.checkpoint_file
+        reported_count = self.config.reported_inputs_used
+        reported = reported_count if reported_count >= 0 else None
         if not path:
-            return None
+            return self._books_only(None, reported, 'no checkpoint') if reported else None
         target = record.plan.target_en_m[0]
         try:
             checkpoint = load_checkpoint(path, plan_id, (float(target[0]), float(target[1])),
                                          log=self.get_logger().info)
         except (OSError, ValueError) as error:
-            self.get_logger().error(f'cannot resume: {error}; starting from the initial '
-                                    'state (inputs spent before the restart not counted)')
-            return None
+            where = self._move_aside(path, 'corrupt')
+            return self._books_only(None, reported, f'cannot resume: {error}; {where}')
         if checkpoint is None:
-            return None
+            return self._books_only(None, reported, 'no checkpoint of this plan') \
+                if reported else None
+        now_s = self._now_s()
+        if now_s > 0.0 and checkpoint.last_stamp_s > now_s + self._checks.max_future_s:
+            where = self._move_aside(path, 'future')
+            self._resumed_phase = checkpoint.phase
+            return self._books_only(
+                checkpoint.inputs_used, reported,
+                f'checkpoint {path} is from the future (last stamp '
+                f'{checkpoint.last_stamp_s - now_s:.1f} s ahead of the clock); {where}')
         try:
             state = state_from_checkpoint(checkpoint, self._law)
         except ValueError as error:
             if checkpoint.law == self._law.name:
-                self.get_logger().error(f'cannot resume: {error}; starting from the initial '
-                                        'state (inputs spent before the restart not counted)')
-                return None
+                where = self._move_aside(path, 'corrupt')
+                return self._books_only(None, reported, f'cannot resume: {error}; {where}')
             # Another law's state cannot be flown, but the gas it spent is gone: keep the books.
             self.get_logger().warning(f'{error}: resuming its gas count only ('
                                       f'{checkpoint.inputs_used} inputs used)')
@@ -615,9 +698,36 @@ class GuidanceControllerNode(Node):
                                                                  self._params)),
                 released=np.array([checkpoint.released]),
                 inputs_used=np.array([checkpoint.inputs_used]))
+        inputs, why = resume_inputs_used(checkpoint.inputs_used, reported,
+                                         self._params.budget_inputs)
+        if inputs != checkpoint.inputs_used:
+            self.get_logger().warning(f'resuming with {inputs} inputs used ({why}; the '
+                                      f'checkpoint counted {checkpoint.inputs_used})')
+            state = dataclasses.replace(state, inputs_used=np.array([inputs]))
         self._resumed_phase = checkpoint.phase
         self._fix_check = FixCheck(self._checks, last_stamp_s=checkpoint.last_stamp_s)
         return state
+
+    def _move_aside(self, path: str, why: str) -> str:
+        """Move an unusable checkpoint aside; return what was done, for the log line."""
+        stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())
+        try:
+            return f'moved to {move_aside(path, why, stamp)}'
+        except FileNotFoundError:
+            return 'no file to move aside'
+        except OSError as error:
+            return f'could not move it aside ({error.strerror}); it is overwritten'
+
+    def _books_only(self, checkpoint_inputs: int | None, reported: int | None,
+                    why: str) -> Any:
+        """Return the initial state with the input count of ``resume_inputs_used`` (logged)."""
+        inputs, source = resume_inputs_used(checkpoint_inputs, reported,
+                                            self._params.budget_inputs)
+        self.get_logger().error(f'{why}; guidance resumes with {inputs} inputs used '
+                                f'({source}), every riser taken as pressurized')
+        initial = self._law.initial_state(1, self._law.make_params(self._law_values,
+                                                                   self._params))
+        return dataclasses.replace(initial, inputs_used=np.array([inputs]))
 
     def _on_fix(self, msg: NavSatFix) -> None:
         if not self._gate.is_open:
@@ -733,9 +843,12 @@ class GuidanceControllerNode(Node):
     # ------------------------------------------------------------------ decisions
 
     def _check_fix(self, fix: NavSatFix, now_s: float, enu_m: Any) -> FixVerdict:
+        guiding = (self._controller is not None
+                   and int(self._controller.phase[0]) == FlightPhase.GUIDING)
         return self._fix_check.check(fix.status.status, fix.latitude, fix.longitude,
                                      fix.altitude, stamp_to_ns(fix.header.stamp) / NS_PER_S,
-                                     now_s, enu_m)
+                                     now_s, enu_m, fix.position_covariance,
+                                     fix.position_covariance_type, guiding=guiding)
 
     def _stamp_of(self, fix: NavSatFix, verdict: FixVerdict, now_s: float) -> Time:
         """Stamp of a decision: the fix's, or the receive time for a fix refused for it."""
