@@ -93,14 +93,17 @@ def run_study(runs: int, master_seed: int, controller: str = 'paper',
     scenarios = [draw_scenario(seed, config) for seed in seeds]
     effective = StudyConfig(scenario=scenarios[0].config, models=models, guidance=guidance,
                             law=LawChoice(controller, dict(law_params or {})))
-    plan = plan_scenarios(scenarios, models)
+    if progress is not None:
+        progress('planning', 0, runs)
+    plan = plan_scenarios(scenarios, models)  # the same plans for both runs
+    if progress is not None:
+        progress('planning', runs, runs)
 
     def stage(name: str) -> Callable[[int, int], None] | None:
         if progress is None:
             return None
         return lambda done, total: progress(name, done, total)
 
-    plan = plan_scenarios(scenarios)  # the same plans for both runs
     controlled = None
     if controller != 'none':
         controlled = fly(scenarios, law=controller, law_params=law_params, guidance=guidance,
@@ -121,8 +124,12 @@ CSV_FIELDS = ['index', 'seed', 'release_altitude_m', 'release_offset_east_m',
               'uncontrolled_miss_m']
 
 
-def write_outputs(study: StudyResult, out_dir: Path) -> list[Path]:
-    """Write summary.json, drops.csv and the plots; return the files written."""
+def write_outputs(study: StudyResult, out_dir: Path,
+                  progress: Callable[[str, int, int], None] | None = None) -> list[Path]:
+    """Write summary.json, drops.csv and the plots; return the files written.
+
+    ``progress('writing', rows, runs)`` is told the rows written.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     base = study.controlled or study.uncontrolled
     summary_path = out_dir / 'summary.json'
@@ -142,5 +149,10 @@ def write_outputs(study: StudyResult, out_dir: Path) -> list[Path]:
                    'uncontrolled_miss_m': study.uncontrolled.miss_m[i]}
             writer.writerow({k: (repr(float(v)) if isinstance(v, (float, np.floating)) else v)
                              for k, v in row.items()})
+            if progress is not None and (i + 1) % 1000 == 0:
+                progress('writing', i + 1, len(study.scenarios))
     from agas_tools.mc_plots import montecarlo_plots
-    return [summary_path, csv_path, *montecarlo_plots(study, out_dir)]
+    plots = montecarlo_plots(study, out_dir)
+    if progress is not None:
+        progress('writing', len(study.scenarios), len(study.scenarios))
+    return [summary_path, csv_path, *plots]

@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 import sys
 
-from agas_tools.commands.common import add_study_options, StageBars, study_from_args
+from agas_tools.commands.common import add_study_options, study_from_args
+from agas_tools.progress import StudyProgress
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,32 +20,59 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--seed', type=int, default=1, help='master seed (default 1)')
     parser.add_argument('--out', type=Path, required=True, metavar='DIR',
                         help='output directory')
-    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--no-progress', action='store_true',
+                        help='no progress bars and no summary line')
+    parser.add_argument('--quiet', action='store_true',
+                        help='no progress bars: one summary line on stderr at the end (also '
+                             'the default when stderr is not a terminal)')
+    parser.add_argument('--workers', type=int, default=None, metavar='K',
+                        help='fly the drops in chunks on an embedded Dask LocalCluster of K '
+                             'worker processes; rows stream to DIR/drops.parquet (and '
+                             'drops.csv up to 100,000 drops); the rows are the same as '
+                             'without it')
+    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                        help='fly the chunks on the workers of a running Dask scheduler '
+                             '(`dask scheduler`, `dask worker`; README "A million drops on a '
+                             'cluster")')
+    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
+                        help='drops per chunk (default 1000 with --workers / --scheduler; '
+                             'alone: chunks in this process, the client memory bounded)')
     add_study_options(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``agas montecarlo``."""
-    from agas_tools.montecarlo import PAPER_RESULTS, run_study, write_outputs
+    from agas_tools.montecarlo import run_study, write_outputs
 
     if args.runs < 1:
         print('agas montecarlo: --runs must be >= 1', file=sys.stderr)
         return 2
-    progress = StageBars(not args.no_progress, width=12)
-
+    chunked = (args.workers, args.scheduler, args.chunk_size) != (None, None, None)
+    if chunked:
+        return run_chunked(args)
+    progress = StudyProgress('agas montecarlo', quiet=args.quiet, silent=args.no_progress)
     try:
-        config = study_from_args(args)
-        study = run_study(args.runs, args.seed, controller=config.law.law,
-                          law_params=config.law.law_params, config=config.scenario,
-                          guidance=config.guidance, progress=progress, models=config.models)
-    except ValueError as exc:
-        print(f'agas montecarlo: {exc}', file=sys.stderr)
-        return 2
+        try:
+            config = study_from_args(args)
+            study = run_study(args.runs, args.seed, controller=config.law.law,
+                              law_params=config.law.law_params, config=config.scenario,
+                              guidance=config.guidance, progress=progress,
+                              models=config.models)
+        except ValueError as exc:
+            print(f'agas montecarlo: {exc}', file=sys.stderr)
+            return 2
+        files = write_outputs(study, args.out, progress=progress)
     finally:
         progress.close()
-    files = write_outputs(study, args.out)
-    s = study.summary()
+    print_summary(study.summary(), files)
+    return 0
+
+
+def print_summary(s: dict, files: list) -> None:
+    """Print the study's table (ours against the paper's) and the files written."""
+    from agas_tools.montecarlo import PAPER_RESULTS
+
     print(f'{s["runs"]} drops, seed {s["seed"]}, law {s["law"]} ({s["law_version"]}), budget '
           f'{"enforced" if s["budget_enforced"] else "not enforced"}, {s["wall_s"]:.1f} s wall')
     print(f'{"":22}{"ours":>10}{"paper":>10}')
@@ -55,4 +83,34 @@ def run(args: argparse.Namespace) -> int:
     print(f'{"uncontrolled CEP [m]":22}{s["uncontrolled_cep_m"]:10.1f}{"n/a":>10}')
     for path in files:
         print(f'wrote {path}')
+
+
+def run_chunked(args: argparse.Namespace) -> int:
+    """``agas montecarlo`` in chunks (--workers / --scheduler / --chunk-size)."""
+    from agas_tools.study_engine import (DEFAULT_CHUNK_DROPS, engine_from_args, EngineError,
+                                         run_chunked_study, StudySpec)
+
+    chunk = DEFAULT_CHUNK_DROPS if args.chunk_size is None else args.chunk_size
+    try:
+        if chunk < 1:
+            raise ValueError(f'--chunk-size must be >= 1, got {chunk}')
+        config = study_from_args(args)
+        spec = StudySpec(args.runs, args.seed, law=config.law.law,
+                         law_params=dict(config.law.law_params), scenario=config.scenario,
+                         guidance=config.guidance, models=config.models)
+        from agas_guidance.laws import get_law
+
+        get_law(spec.law).make_params(spec.law_params, spec.guidance)
+        engine = engine_from_args(args.workers, args.scheduler)
+    except (ValueError, EngineError) as exc:
+        print(f'agas montecarlo: {exc}', file=sys.stderr)
+        return 2
+    progress = StudyProgress('agas montecarlo', quiet=args.quiet, silent=args.no_progress)
+    try:
+        with engine:
+            summary = run_chunked_study(spec, args.out, engine, chunk_drops=chunk,
+                                        progress=progress)
+    finally:
+        progress.close()
+    print_summary(summary, summary['files'])
     return 0
