@@ -29,6 +29,7 @@ import json
 import math
 import os
 from pathlib import Path
+import socket
 import time
 from typing import Any
 
@@ -223,6 +224,8 @@ class Engine:
     def scheduler(cls, address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Engine:
         """Connect to a running scheduler (EngineError within ``timeout_s`` if none)."""
         check_scheduler_address(address)
+        if address.startswith('tcp://'):
+            _check_listening(address, timeout_s)
         from distributed import Client
 
         try:
@@ -306,6 +309,18 @@ class Engine:
     def __exit__(self, *exc: Any) -> None:
         """Close."""
         self.close()
+
+
+def _check_listening(address: str, timeout_s: float) -> None:
+    """EngineError at once if nothing listens at a tcp:// address (refused, unknown host)."""
+    host, _, port = address[len('tcp://'):].rpartition(':')
+    try:
+        with socket.create_connection((host.strip('[]'), int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise EngineError(f'--scheduler {address}: no Dask scheduler answered ({reason})'
+                          ) from None
 
 
 def _remote_call(fn: Callable[..., Any], item: tuple, extra: list, topic: str) -> Any:
