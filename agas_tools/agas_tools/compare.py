@@ -125,8 +125,13 @@ class Comparison:
 def run_comparison(laws: Sequence[str], runs: int, master_seed: int,
                    law_params: Mapping[str, Mapping[str, Any]] | None = None,
                    config: ScenarioConfig | None = None, enforce_budget: bool = True,
-                   progress: Callable[[str, int, int], None] | None = None) -> Comparison:
-    """Fly ``runs`` drops of ``master_seed`` with each law (same scenarios for all)."""
+                   progress: Callable[[str, int, int], None] | None = None,
+                   engine: Any = None, chunk_drops: int | None = None) -> Comparison:
+    """Fly ``runs`` drops of ``master_seed`` with each law (same scenarios for all).
+
+    ``engine`` (an :class:`agas_tools.study_engine.Engine`, Dask workers) flies each law's
+    drops in chunks of ``chunk_drops`` (the same rows); default: this process, all at once.
+    """
     seeds = drop_seeds(master_seed, runs)
     scenarios = [draw_scenario(seed, config) for seed in seeds]
     guidance = GuidanceParams(enforce_budget=enforce_budget)
@@ -136,10 +141,39 @@ def run_comparison(laws: Sequence[str], runs: int, master_seed: int,
         t0 = time.perf_counter()
         stage = None if progress is None else (
             lambda done, total, law=law: progress(law, done, total))
-        results[law] = fly(scenarios, law=law, law_params=(law_params or {}).get(law),
-                           guidance=guidance, progress=stage)
+        if engine is None:
+            results[law] = fly(scenarios, law=law, law_params=(law_params or {}).get(law),
+                               guidance=guidance, progress=stage)
+        else:
+            results[law] = _fly_on(engine, law, dict((law_params or {}).get(law) or {}),
+                                   runs, master_seed, config, guidance, chunk_drops, stage)
         wall[law] = time.perf_counter() - t0
     return Comparison(master_seed, scenarios, list(laws), results, enforce_budget, wall)
+
+
+def _fly_on(engine: Any, law: str, law_params: dict[str, Any], runs: int, master_seed: int,
+            config: ScenarioConfig | None, guidance: GuidanceParams, chunk_drops: int | None,
+            progress: Callable[[int, int], None] | None) -> BatchResult:
+    """One law's drops flown in chunks on ``engine``, as a BatchResult (no tracks)."""
+    from agas_tools.study_engine import DEFAULT_CHUNK_DROPS, fly_columns, StudySpec
+
+    spec = StudySpec(runs, master_seed, law=law, law_params=law_params, scenario=config,
+                     guidance=guidance, record_tracks=0, baseline=False)
+    flown = 'uncontrolled' if law == 'none' else 'controlled'
+    cols, meta = fly_columns(
+        spec, engine, ('seed', 'landing_east_m', 'landing_north_m', 'target_east_m',
+                       'target_north_m', 'miss_m', 'inputs_used', 'flight_time_s'),
+        chunk_drops=chunk_drops or DEFAULT_CHUNK_DROPS,
+        progress=None if progress is None else (
+            lambda stage, done, total: progress(done, total) if stage == flown else None))
+    return BatchResult(
+        seeds=cols['seed'], controller=meta['law'], budget_enforced=meta['budget_enforced'],
+        landing_en_m=np.column_stack([cols['landing_east_m'], cols['landing_north_m']]),
+        target_en_m=np.column_stack([cols['target_east_m'], cols['target_north_m']]),
+        miss_m=cols['miss_m'], inputs_used=cols['inputs_used'],
+        flight_time_s=cols['flight_time_s'], carp_en_m=np.full((runs, 2), np.nan),
+        release_enu_m=np.full((runs, 3), np.nan), law_params=meta['law_params'],
+        law_version=meta['law_version'])
 
 
 def format_table(summary: Mapping[str, Any]) -> list[str]:

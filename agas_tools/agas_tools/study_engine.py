@@ -88,6 +88,8 @@ class StudySpec:
     models: ModelParams = ModelParams()
     record_tracks: int = 12
     """Trajectories kept (of the first drops) for the 3-D plot."""
+    baseline: bool = True
+    """Also fly the drops uncontrolled (the study's baseline; NaN columns without)."""
 
 
 @dataclass(frozen=True)
@@ -129,13 +131,18 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
         times['controlled'] = time.perf_counter() - t0
         if progress is not None:
             progress('controlled', n, n)
-    t0 = time.perf_counter()
-    uncontrolled = fly(scenarios, controller='none', guidance=spec.guidance, plan=plan,
-                       record_tracks=tracks, models=spec.models)
-    times['uncontrolled'] = time.perf_counter() - t0
-    if progress is not None:
-        progress('uncontrolled', n, n)
+    uncontrolled = None
+    if spec.baseline or controlled is None:
+        t0 = time.perf_counter()
+        uncontrolled = fly(scenarios, controller='none', guidance=spec.guidance, plan=plan,
+                           record_tracks=tracks, models=spec.models)
+        times['uncontrolled'] = time.perf_counter() - t0
+        if progress is not None:
+            progress('uncontrolled', n, n)
     base = controlled or uncontrolled
+    assert base is not None
+    free = uncontrolled if uncontrolled is not None else None
+    nan = np.full(n, np.nan)
     factors = [s.factors() for s in scenarios]
     columns: dict[str, NDArray] = {'index': np.arange(start, stop, dtype=np.int64)}
     for name in FACTOR_FIELDS:
@@ -146,14 +153,16 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
         'miss_m': base.miss_m.copy(),
         'inputs_used': base.inputs_used.astype(np.int64),
         'flight_time_s': base.flight_time_s.copy(),
-        'uncontrolled_landing_east_m': uncontrolled.landing_en_m[:, 0].copy(),
-        'uncontrolled_landing_north_m': uncontrolled.landing_en_m[:, 1].copy(),
-        'uncontrolled_miss_m': uncontrolled.miss_m.copy(),
+        'uncontrolled_landing_east_m': nan if free is None else free.landing_en_m[:, 0].copy(),
+        'uncontrolled_landing_north_m': nan if free is None else free.landing_en_m[:, 1].copy(),
+        'uncontrolled_miss_m': nan if free is None else free.miss_m.copy(),
+        'target_east_m': base.target_en_m[:, 0].copy(),
+        'target_north_m': base.target_en_m[:, 1].copy(),
     })
     meta = {'law': base.controller, 'law_params': dict(base.law_params),
             'law_version': base.law_version, 'budget_enforced': base.budget_enforced}
     return Chunk(start, stop, columns, [*base.tracks, *(
-        {**t, 'uncontrolled': True} for t in (uncontrolled.tracks if controlled else []))],
+        {**t, 'uncontrolled': True} for t in (free.tracks if controlled and free else []))],
         {**times, 'meta': meta})  # type: ignore[dict-item]
 
 
@@ -217,7 +226,7 @@ class Engine:
 
         os.environ.setdefault('PYTHONWARNINGS', 'ignore::UserWarning:distributed')
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=':0', silence_logs=40)
         return cls(Client(cluster), cluster, description=f'LocalCluster of {workers} workers')
 
     @classmethod
@@ -344,6 +353,36 @@ def engine_from_args(workers: int | None, scheduler: str | None) -> Engine:
     if workers is not None:
         return Engine.local_cluster(workers)
     return Engine()
+
+
+def fly_columns(spec: StudySpec, engine: Engine, names: Iterable[str],
+                chunk_drops: int = DEFAULT_CHUNK_DROPS,
+                progress: ProgressFn | None = None
+                ) -> tuple[dict[str, NDArray], dict[str, Any]]:
+    """Fly a study in chunks; return the named columns of all its rows (index order), meta.
+
+    For studies that need every drop's value in memory (a bootstrap over the drops:
+    ``agas sweep``, ``agas compare``); the arrays are the single-process study's. ``meta``
+    holds the law's name, parameter values and version, and whether the budget was
+    enforced.
+    """
+    names = tuple(names)
+    parts: dict[int, dict[str, NDArray]] = {}
+    done = {'n': 0}
+
+    def stage(name: str, count: int, total: int) -> None:
+        if progress is not None:
+            done[name] = done.get(name, 0) + count
+            progress(name, done[name], spec.runs)
+
+    meta: dict[str, Any] = {}
+    for (start, _), chunk in engine.map(fly_chunk, chunk_ranges(spec.runs, chunk_drops),
+                                        spec, progress=stage):
+        parts[start] = {name: chunk.columns[name] for name in names}
+        meta = dict(chunk.wall_s['meta'])  # type: ignore[arg-type]
+    order = sorted(parts)
+    return ({name: np.concatenate([parts[start][name] for start in order]) for name in names},
+            meta)
 
 
 # --------------------------------------------------------------------------------------

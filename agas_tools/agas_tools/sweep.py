@@ -92,8 +92,8 @@ def cep_ci_m(miss_m: NDArray[np.float64], indices: NDArray[np.int64], level: flo
 
 def run_sweep(base: StudyConfig, varies: Sequence[Vary], runs: int, seed: int,
               n_boot: int = 2000, bootstrap_seed: int | None = None,
-              progress: Callable[[int, int, dict[str, Any]], None] | None = None
-              ) -> list[Cell]:
+              progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+              engine: Any = None, chunk_drops: int | None = None) -> list[Cell]:
     """Fly every cell (same drops) and return its figures.
 
     Args:
@@ -105,6 +105,10 @@ def run_sweep(base: StudyConfig, varies: Sequence[Vary], runs: int, seed: int,
         bootstrap_seed: seed of the resamples (default: ``seed``).
         progress: called as ``progress(done_cells, total_cells, values)`` before each cell
             and once at the end.
+        engine: an :class:`agas_tools.study_engine.Engine` (Dask workers) to fly each
+            cell's drops in chunks on (default: this process, all drops at once); the
+            figures are the same.
+        chunk_drops: drops per chunk on ``engine``.
 
     Raises:
         ConfigError: on a bad key, value or cell config (before anything flies).
@@ -116,19 +120,31 @@ def run_sweep(base: StudyConfig, varies: Sequence[Vary], runs: int, seed: int,
     for i, (values, study) in enumerate(cells):
         if progress is not None:
             progress(i, len(cells), values)
-        result = run_study(runs, seed, controller=study.law.law,
-                           law_params=study.law.law_params,
-                           config=study.scenario, guidance=study.guidance,
-                           record_tracks=0, models=study.models)
-        flown = result.controlled or result.uncontrolled
-        low, high = cep_ci_m(flown.miss_m, indices)
-        summary = result.summary()
+        if engine is None:
+            result = run_study(runs, seed, controller=study.law.law,
+                               law_params=study.law.law_params,
+                               config=study.scenario, guidance=study.guidance,
+                               record_tracks=0, models=study.models)
+            flown = result.controlled or result.uncontrolled
+            miss, inputs = flown.miss_m, flown.inputs_used
+            free_miss = result.uncontrolled.miss_m
+        else:
+            from agas_tools.study_engine import DEFAULT_CHUNK_DROPS, fly_columns, StudySpec
+
+            spec = StudySpec(runs, seed, law=study.law.law,
+                             law_params=dict(study.law.law_params), scenario=study.scenario,
+                             guidance=study.guidance, models=study.models, record_tracks=0)
+            cols, _ = fly_columns(spec, engine, ('miss_m', 'inputs_used', 'uncontrolled_miss_m'),
+                               chunk_drops=chunk_drops or DEFAULT_CHUNK_DROPS)
+            miss, inputs = cols['miss_m'], cols['inputs_used']
+            free_miss = cols['uncontrolled_miss_m']
+        low, high = cep_ci_m(miss, indices)
         out.append(Cell(values, {
-            'cep_m': summary['cep_m'], 'cep_ci_low_m': low, 'cep_ci_high_m': high,
-            'mean_miss_m': summary['mean_miss_m'], 'miss_p90_m': summary['miss_p90_m'],
-            'inputs_mean': summary['inputs_mean'], 'inputs_max': summary['inputs_max'],
-            'over_budget_drops': summary['over_budget_drops'],
-            'uncontrolled_cep_m': cep_m(result.uncontrolled.miss_m)}))
+            'cep_m': cep_m(miss), 'cep_ci_low_m': low, 'cep_ci_high_m': high,
+            'mean_miss_m': float(miss.mean()), 'miss_p90_m': float(np.percentile(miss, 90)),
+            'inputs_mean': float(inputs.mean()), 'inputs_max': int(inputs.max()),
+            'over_budget_drops': int((inputs > study.guidance.budget_inputs).sum()),
+            'uncontrolled_cep_m': cep_m(free_miss)}))
     if progress is not None:
         progress(len(cells), len(cells), {})
     return out

@@ -120,6 +120,27 @@ def test_a_bad_scheduler_address_is_one_line_and_exit_2(tmp_path, capsys):
     assert not (tmp_path / 'x').exists()
 
 
+def test_sweep_and_compare_on_the_workers_give_the_same_figures(cluster):
+    """`agas sweep` / `agas compare` with the engine: the same cells and law figures."""
+    from agas_guidance.study_config import StudyConfig
+    from agas_tools.compare import run_comparison
+    from agas_tools.sweep import run_sweep, Vary
+
+    varies = [Vary('wind.forecast_error_growth_m_s_per_h', (0.5, 1.0))]
+    alone = run_sweep(StudyConfig(), varies, 12, SEED, n_boot=200)
+    chunked = run_sweep(StudyConfig(), varies, 12, SEED, n_boot=200, engine=cluster,
+                        chunk_drops=5)
+    assert [c.figures for c in chunked] == [c.figures for c in alone]
+    figures = []
+    for engine in (None, cluster):
+        summary = run_comparison(['paper', 'none'], 12, SEED, engine=engine,
+                                 chunk_drops=5).summary()
+        for law in summary['laws'].values():
+            law.pop('wall_s')
+        figures.append(summary)
+    assert figures[1] == figures[0]
+
+
 def test_a_worker_killed_mid_study_loses_and_duplicates_nothing(reference, cluster,
                                                                 tmp_path):
     """SIGKILL a worker that is flying a chunk: Dask reruns it, every row once, the same."""

@@ -33,6 +33,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--config', type=Path, metavar='JSON',
                         help='scenario distributions to override (as agas montecarlo)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--workers', type=int, default=None, metavar='K',
+                        help='fly each law in chunks on an embedded Dask LocalCluster of K '
+                             'worker processes (the same rows)')
+    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                        help='fly the chunks on the workers of a running Dask scheduler')
+    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
+                        help='drops per chunk on the workers (default 1000)')
     parser.set_defaults(func=run)
 
 
@@ -64,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
         for law in laws:
             get_law(law).make_params(values[law], GuidanceParams())
         config = scenario_config(args)
+        if args.chunk_size is not None and args.chunk_size < 1:
+            raise ValueError(f'--chunk-size must be >= 1, got {args.chunk_size}')
+        engine = None
+        if args.workers is not None or args.scheduler is not None:
+            from agas_tools.study_engine import engine_from_args
+
+            engine = engine_from_args(args.workers, args.scheduler)
     except ValueError as exc:
         return _error(str(exc))
 
@@ -75,9 +89,12 @@ def run(args: argparse.Namespace) -> int:
         comparison = run_comparison(laws, args.runs, args.seed, law_params=values,
                                     config=config,
                                     enforce_budget=not args.no_enforce_budget,
-                                    progress=progress)
+                                    progress=progress, engine=engine,
+                                    chunk_drops=args.chunk_size)
     finally:
         progress.close()
+        if engine is not None:
+            engine.close()
     summary = comparison.summary()
     print('\n'.join(format_table(summary)))
     for path in write_outputs(comparison, summary, args.out):

@@ -31,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--bootstrap-seed', type=int, default=None, metavar='S',
                         help='seed of the bootstrap resamples (default: --seed)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    parser.add_argument('--workers', type=int, default=None, metavar='K',
+                        help='fly every cell in chunks on an embedded Dask LocalCluster of K '
+                             'worker processes (the same figures)')
+    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                        help='fly the chunks on the workers of a running Dask scheduler')
+    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
+                        help='drops per chunk on the workers (default 1000)')
     add_config_options(parser)
     parser.set_defaults(func=run)
 
@@ -51,6 +58,13 @@ def run(args: argparse.Namespace) -> int:
         base = study_from_args(args)
         varies = [Vary.parse(text) for text in args.vary]
         n_cells = len(grid(base, varies))
+        if args.chunk_size is not None and args.chunk_size < 1:
+            raise ValueError(f'--chunk-size must be >= 1, got {args.chunk_size}')
+        engine = None
+        if args.workers is not None or args.scheduler is not None:
+            from agas_tools.study_engine import engine_from_args
+
+            engine = engine_from_args(args.workers, args.scheduler)
     except ValueError as exc:
         print(f'agas sweep: {exc}', file=sys.stderr)
         return 2
@@ -69,13 +83,16 @@ def run(args: argparse.Namespace) -> int:
     boot_seed = args.seed if args.bootstrap_seed is None else args.bootstrap_seed
     try:
         cells = run_sweep(base, varies, args.runs, args.seed, n_boot=args.bootstrap,
-                          bootstrap_seed=boot_seed, progress=progress)
+                          bootstrap_seed=boot_seed, progress=progress, engine=engine,
+                          chunk_drops=args.chunk_size)
     except ValueError as exc:
         print(f'agas sweep: {exc}', file=sys.stderr)
         return 2
     finally:
         if bar is not None:
             bar.close()
+        if engine is not None:
+            engine.close()
     files = write_outputs(cells, keys, base, args.runs, args.seed, args.bootstrap, boot_seed,
                           args.out)
     print(f'{n_cells} cells x {args.runs} drops (the same drops in every cell), seed '
