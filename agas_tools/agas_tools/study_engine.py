@@ -27,11 +27,11 @@ import csv
 from dataclasses import dataclass, field
 import json
 import math
-import os
 from pathlib import Path
 import socket
 import time
 from typing import Any
+import uuid
 
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.model_params import ModelParams
@@ -202,7 +202,7 @@ def check_scheduler_address(address: str) -> str:
 
 
 class Engine:
-    """Runs chunks: ``map(fn, items)`` yields ``(item, result)`` as they finish.
+    """Runs chunks: ``run_chunks(fn, items)`` yields ``(item, result)`` as they finish.
 
     ``Engine()`` runs them in this process, one after the other; :meth:`local_cluster`
     and :meth:`scheduler` on Dask workers. Use as a context manager (closes the cluster).
@@ -224,14 +224,13 @@ class Engine:
             raise EngineError(f'--workers must be >= 1, got {workers}')
         from distributed import Client, LocalCluster
 
-        os.environ.setdefault('PYTHONWARNINGS', 'ignore::UserWarning:distributed')
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=':0', silence_logs=40)
         return cls(Client(cluster), cluster, description=f'LocalCluster of {workers} workers')
 
     @classmethod
     def scheduler(cls, address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Engine:
-        """Connect to a running scheduler (EngineError within ``timeout_s`` if none)."""
+        """Connect to a running scheduler; raise EngineError within ``timeout_s`` if none."""
         check_scheduler_address(address)
         if address.startswith('tcp://'):
             _check_listening(address, timeout_s)
@@ -260,8 +259,8 @@ class Engine:
         info = self.client.scheduler_info()['workers']
         return sum(int(w.get('nthreads', 1)) for w in info.values())
 
-    def map(self, fn: Callable[..., Any], items: Iterable[tuple], *extra: Any,
-            progress: ProgressFn | None = None) -> Iterator[tuple[tuple, Any]]:
+    def run_chunks(self, fn: Callable[..., Any], items: Iterable[tuple], *extra: Any,
+                   progress: ProgressFn | None = None) -> Iterator[tuple[tuple, Any]]:
         """Yield ``(item, fn(*item, *extra))`` for every item, as they finish."""
         if self.client is None:
             for item in items:
@@ -269,7 +268,8 @@ class Engine:
             return
         from distributed import as_completed
 
-        topic = f'agas-progress-{os.getpid()}-{id(self)}'
+        run = uuid.uuid4().hex  # a fresh key per call: never another study's cached chunk
+        topic = f'agas-progress-{run}'
         if progress is not None:
             self.client.subscribe_topic(topic, lambda event: progress(*event[1]))
         pending = iter(items)
@@ -277,8 +277,8 @@ class Engine:
 
         def submit(item: tuple) -> Any:
             future = self.client.submit(_remote_call, fn, item, remote_extra, topic,
-                                        pure=False, key=f'agas-chunk-{item[0]}-{item[1]}-'
-                                        f'{os.getpid()}-{id(self)}')
+                                        pure=False,
+                                        key=f'agas-chunk-{item[0]}-{item[1]}-{run}')
             return future
 
         futures = {}
@@ -321,7 +321,7 @@ class Engine:
 
 
 def _check_listening(address: str, timeout_s: float) -> None:
-    """EngineError at once if nothing listens at a tcp:// address (refused, unknown host)."""
+    """Raise EngineError at once if nothing listens at a tcp:// address (refused, no host)."""
     host, _, port = address[len('tcp://'):].rpartition(':')
     try:
         with socket.create_connection((host.strip('[]'), int(port)), timeout=timeout_s):
@@ -345,7 +345,7 @@ def _remote_call(fn: Callable[..., Any], item: tuple, extra: list, topic: str) -
 
 
 def engine_from_args(workers: int | None, scheduler: str | None) -> Engine:
-    """The engine of ``--workers K`` / ``--scheduler ADDRESS`` (EngineError on both)."""
+    """Return the engine of ``--workers K`` / ``--scheduler ADDRESS`` (EngineError: both)."""
     if workers is not None and scheduler is not None:
         raise EngineError('give --workers or --scheduler, not both')
     if scheduler is not None:
@@ -376,8 +376,8 @@ def fly_columns(spec: StudySpec, engine: Engine, names: Iterable[str],
             progress(name, done[name], spec.runs)
 
     meta: dict[str, Any] = {}
-    for (start, _), chunk in engine.map(fly_chunk, chunk_ranges(spec.runs, chunk_drops),
-                                        spec, progress=stage):
+    ranges = chunk_ranges(spec.runs, chunk_drops)
+    for (start, _), chunk in engine.run_chunks(fly_chunk, ranges, spec, progress=stage):
         parts[start] = {name: chunk.columns[name] for name in names}
         meta = dict(chunk.wall_s['meta'])  # type: ignore[arg-type]
     order = sorted(parts)
@@ -435,7 +435,7 @@ ROW_FIELDS = ('index', *FACTOR_FIELDS, 'landing_east_m', 'landing_north_m', 'mis
 
 
 def parquet_column(path: Path, column: str) -> Callable[[], Iterator[NDArray[np.float64]]]:
-    """A re-startable reader of one column of a Parquet file, a row group at a time."""
+    """Return a re-startable reader of one column of a Parquet file, a row group at a time."""
     def batches() -> Iterator[NDArray[np.float64]]:
         import pyarrow.parquet as pq
 
@@ -447,7 +447,7 @@ def parquet_column(path: Path, column: str) -> Callable[[], Iterator[NDArray[np.
 
 def order_statistic(batches: Callable[[], Iterable[NDArray[np.float64]]], rank: int,
                     keep: int = ORDER_STAT_KEEP) -> float:
-    """The ``rank``-th smallest value (0-based) of a column read in bounded passes.
+    """Return the ``rank``-th smallest value (0-based) of a column read in bounded passes.
 
     Each pass counts the values in a shrinking interval ``[lo, hi)`` on 1024 bins and
     keeps the interval's values only once there are at most ``keep`` of them; the result
@@ -503,7 +503,7 @@ def percentile_of(batches: Callable[[], Iterable[NDArray[np.float64]]], n: int,
 
 
 def _lerp(a: float, b: float, t: float) -> float:
-    """numpy's linear interpolation of ``percentile`` (its two-sided form)."""
+    """Interpolate linearly as ``numpy.percentile`` does (its two-sided form)."""
     diff = b - a
     return b - diff * (1.0 - t) if t >= 0.5 else a + diff * t
 
@@ -526,7 +526,7 @@ class RunningSums:
         self.over_budget += int((columns['inputs_used'] > budget_inputs).sum())
 
     def mean(self, name: str) -> float:
-        """The mean of a column."""
+        """Return the mean of a column."""
         return math.fsum(self._sums[name]) / self.n
 
 
@@ -553,7 +553,7 @@ class PlotSample:
         self.kept += int(take['miss_m'].size)
 
     def column(self, name: str) -> NDArray:
-        """A kept column, all chunks."""
+        """Return a kept column, all chunks."""
         return np.concatenate([p[name] for p in self.parts])
 
 
@@ -592,7 +592,7 @@ def run_chunked_study(spec: StudySpec, out_dir: Path, engine: Engine,
     meta: dict[str, Any] = {}
     busy = {'planning': 0.0, 'controlled': 0.0, 'uncontrolled': 0.0}
     try:
-        for (start, _), chunk in engine.map(fly_chunk, ranges, spec, progress=stage):
+        for (start, _), chunk in engine.run_chunks(fly_chunk, ranges, spec, progress=stage):
             pending[start] = chunk
             while next_start in pending:  # write in index order (bounded: the window)
                 ready = pending.pop(next_start)
@@ -640,7 +640,7 @@ def run_chunked_study(spec: StudySpec, out_dir: Path, engine: Engine,
 
 
 def sample_plots(sample: PlotSample, summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
-    """The study's plots (``agas_tools.mc_plots``) of the kept drops and tracks."""
+    """Draw the study's plots (``agas_tools.mc_plots``) of the kept drops and tracks."""
     from agas_tools.mc_plots import montecarlo_plots
 
     from types import SimpleNamespace

@@ -134,8 +134,9 @@ def run_sweep(base: StudyConfig, varies: Sequence[Vary], runs: int, seed: int,
             spec = StudySpec(runs, seed, law=study.law.law,
                              law_params=dict(study.law.law_params), scenario=study.scenario,
                              guidance=study.guidance, models=study.models, record_tracks=0)
-            cols, _ = fly_columns(spec, engine, ('miss_m', 'inputs_used', 'uncontrolled_miss_m'),
-                               chunk_drops=chunk_drops or DEFAULT_CHUNK_DROPS)
+            cols, _ = fly_columns(spec, engine,
+                                  ('miss_m', 'inputs_used', 'uncontrolled_miss_m'),
+                                  chunk_drops=chunk_drops or DEFAULT_CHUNK_DROPS)
             miss, inputs = cols['miss_m'], cols['inputs_used']
             free_miss = cols['uncontrolled_miss_m']
         low, high = cep_ci_m(miss, indices)
