@@ -76,8 +76,8 @@ RISER_DIRECTIONS_BODY = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.
 
 
 @dataclass(frozen=True)
-class WindIppParams:
-    """Parameters of ``wind_ipp`` (settable with ``--law-param KEY=VALUE``)."""
+class WindEstimatorParams:
+    """The wind estimator and impact predictor of ``wind_ipp`` (shared with ``wind_hold``)."""
 
     alpha: float = 0.1
     """position gain of the alpha-beta filter, in (0, 1]."""
@@ -101,6 +101,28 @@ class WindIppParams:
     """predict from the filtered position instead of the latest fix."""
     glide_gain: float = 1.0
     """weight of the still-decaying glide in the prediction, [0, 1]."""
+
+    def __post_init__(self) -> None:
+        """Check the ranges."""
+        def need(ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(what)
+        need(0.0 < self.alpha <= 1.0, f'alpha must be in (0, 1], got {self.alpha!r}')
+        need(0.0 < self.beta <= self.alpha, f'beta must be in (0, alpha], got {self.beta!r}')
+        need(0.0 <= self.velocity_weight <= 1.0,
+             f'velocity_weight must be in [0, 1], got {self.velocity_weight!r}')
+        need(self.wind_correlation_m > 0.0, 'wind_correlation_m must be > 0')
+        need(self.glide_increment > 0.0, 'glide_increment must be > 0')
+        need(0.0 < self.two_riser_gain <= 2.0, 'two_riser_gain must be in (0, 2]')
+        need(self.tau_on_s > 0.0 and self.tau_off_s > 0.0, 'tau_on_s, tau_off_s must be > 0')
+        need(0.0 <= self.bias_gain <= 1.0, 'bias_gain must be in [0, 1]')
+        need(0.0 <= self.glide_gain <= 1.0, 'glide_gain must be in [0, 1]')
+
+
+@dataclass(frozen=True)
+class WindIppParams(WindEstimatorParams):
+    """Parameters of ``wind_ipp`` (settable with ``--law-param KEY=VALUE``)."""
+
     scarcity: float = 1.0
     """the tolerance grows by (1 + scarcity * share of the budget spent)."""
     top_radius_m: float = TOP_RADIUS_M
@@ -118,19 +140,11 @@ class WindIppParams:
 
     def __post_init__(self) -> None:
         """Check the ranges."""
+        super().__post_init__()
+
         def need(ok: bool, what: str) -> None:
             if not ok:
                 raise ValueError(what)
-        need(0.0 < self.alpha <= 1.0, f'alpha must be in (0, 1], got {self.alpha!r}')
-        need(0.0 < self.beta <= self.alpha, f'beta must be in (0, alpha], got {self.beta!r}')
-        need(0.0 <= self.velocity_weight <= 1.0,
-             f'velocity_weight must be in [0, 1], got {self.velocity_weight!r}')
-        need(self.wind_correlation_m > 0.0, 'wind_correlation_m must be > 0')
-        need(self.glide_increment > 0.0, 'glide_increment must be > 0')
-        need(0.0 < self.two_riser_gain <= 2.0, 'two_riser_gain must be in (0, 2]')
-        need(self.tau_on_s > 0.0 and self.tau_off_s > 0.0, 'tau_on_s, tau_off_s must be > 0')
-        need(0.0 <= self.bias_gain <= 1.0, 'bias_gain must be in [0, 1]')
-        need(0.0 <= self.glide_gain <= 1.0, 'glide_gain must be in [0, 1]')
         need(self.scarcity >= 0.0, 'scarcity must be >= 0')
         need(self.top_radius_m >= self.ground_radius_m >= self.deadband_m >= 0.0,
              'top_radius_m >= ground_radius_m >= deadband_m >= 0 required')
@@ -216,6 +230,123 @@ def _body_to_en(vec_body: FloatArray, heading_deg: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True)
+class Estimate:
+    """What the estimator and the impact predictor give at one decision, N rows."""
+
+    ok: BoolArray
+    """(N,) usable observation."""
+    fix: FloatArray
+    """(N, 3) the fix (0 where unusable), ENU, m."""
+    heading: FloatArray
+    """(N,) compass heading (0 where unusable), deg."""
+    t_s: FloatArray
+    """(N,) stamp (0 where unusable), s."""
+    altitude: FloatArray
+    """(N,) height of the fix above the target ground (>= 0), m."""
+    descent_m_s: FloatArray
+    """(N,) the plan's descent rate at this height, m/s."""
+    t_go: FloatArray
+    """(N,) the plan's time to go from this height, s."""
+    planned: FloatArray
+    """(N, 2) the plan at this height, ENU, m."""
+    plan_ground: FloatArray
+    """(N, 2) the plan at the ground, ENU, m."""
+    pos: FloatArray
+    """(N, 2) filtered position, ENU, m."""
+    wind: FloatArray
+    """(N, 2) estimated wind at the canopy, wind-to, ENU, m/s."""
+    glide_body: FloatArray
+    """(N, 2) modelled glide response, body axes, glide ratio."""
+    pip: FloatArray
+    """(N, 2) predicted impact point with every riser pressurized from now, ENU, m."""
+    miss: FloatArray
+    """(N, 2) ``pip`` minus the target, ENU, m."""
+
+
+def estimate(state: WindIppState, obs: Observation, plan: Plan,
+             params: WindEstimatorParams) -> Estimate:
+    """
+    Steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
+
+    ``state`` needs the fields ``released``, ``initialized``, ``t_last_s``, ``pos_en_m``,
+    ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.
+    """
+    n = obs.n_drops
+    with np.errstate(all='ignore'):
+        ok = obs.usable
+        fix = np.where(ok[:, None], obs.fix_enu_m, 0.0)
+        heading = np.where(ok, obs.heading_deg, 0.0)
+        altitude = np.maximum(fix[:, 2], 0.0)
+        t_s = np.where(ok & np.isfinite(obs.t_s), obs.t_s, 0.0)
+
+        # Plan: forecast drift per second and descent rate at this height, time to go.
+        dz = 25.0
+        above = np.minimum(altitude + dz, plan.release_altitude_m)
+        below = np.maximum(altitude - dz, 0.0)
+        t_above = _plan_value_at(plan, above, plan.t_s)
+        t_below = _plan_value_at(plan, below, plan.t_s)
+        span_s = np.maximum(t_below - t_above, 1e-6)
+        wind_fc = (plan.position_at_altitude_en_m(below)
+                   - plan.position_at_altitude_en_m(above)) / span_s[:, None]
+        descent_m_s = np.maximum((above - below) / span_s, 0.1)
+        t_ground = _plan_value_at(plan, np.zeros(n), plan.t_s)
+        t_go = np.maximum(t_ground - _plan_value_at(plan, altitude, plan.t_s), 0.0)
+        planned = plan.position_at_altitude_en_m(altitude)
+        plan_ground = plan.position_at_altitude_en_m(np.zeros(n))
+
+        # Filter: predict with wind + modelled glide, correct with the fix.
+        first = ok & ~state.initialized
+        dt = np.where(ok & state.initialized, t_s - state.t_last_s, 0.0)
+        dt = np.where(np.isfinite(dt) & (dt > 0.0), dt, 0.0)
+        glide_en = _body_to_en(state.glide_body, heading) * descent_m_s[:, None]
+        predicted = state.pos_en_m + (state.wind_en_m_s + glide_en) * dt[:, None]
+        residual = fix[:, :2] - predicted
+        update = ok & state.initialized & (dt > 0.0)
+        pos = np.where(update[:, None], predicted + params.alpha * residual, state.pos_en_m)
+        wind = np.where(update[:, None],
+                        state.wind_en_m_s + params.beta * residual
+                        / np.where(dt > 0.0, dt, 1.0)[:, None],
+                        state.wind_en_m_s)
+        ground_vel = obs.ground_velocity_enu_m_s[:, :2]
+        has_vel = update & np.isfinite(ground_vel).all(axis=1)
+        wind = np.where(has_vel[:, None],
+                        (1.0 - params.velocity_weight) * wind
+                        + params.velocity_weight * (ground_vel - glide_en), wind)
+        # First fix: the forecast wind a little below (the plan's first seconds are
+        # the canopy accelerating from the aircraft's drift, not the wind).
+        low = np.maximum(altitude - 4.0 * dz, 0.0)
+        low_hi = np.minimum(low + 2.0 * dz, plan.release_altitude_m)
+        low_span = np.maximum(_plan_value_at(plan, low, plan.t_s)
+                              - _plan_value_at(plan, low_hi, plan.t_s), 1e-6)
+        wind_low = (plan.position_at_altitude_en_m(low)
+                    - plan.position_at_altitude_en_m(low_hi)) / low_span[:, None]
+        pos = np.where(first[:, None], fix[:, :2], pos)
+        wind = np.where(first[:, None], wind_low, wind)
+
+        # Modelled glide response over the interval just flown (first-order lag).
+        target_prev = glide_target_body(state.released, params)
+        tau = np.where(np.abs(target_prev).sum(axis=1) > 0.0, params.tau_on_s,
+                       params.tau_off_s)
+        decay = np.exp(-dt / tau)
+        glide_body = target_prev + (state.glide_body - target_prev) * decay[:, None]
+        glide_body = np.where(ok[:, None], glide_body, state.glide_body)
+        glide_en = _body_to_en(glide_body, heading) * descent_m_s[:, None]
+
+        # Predicted impact point with every riser pressurized from now on.
+        bias = wind - wind_fc
+        corr = params.wind_correlation_m
+        mean_descent = np.where(t_go > 0.0, altitude / np.maximum(t_go, 1e-6),
+                                descent_m_s)
+        t_bias = (corr / np.maximum(mean_descent, 0.1)) * (1.0 - np.exp(-altitude / corr))
+        base = np.where(params.smooth_position, pos, fix[:, :2])
+        pip = (base + params.glide_gain * glide_en * params.tau_off_s
+               + (plan_ground - planned) + params.bias_gain * bias * t_bias[:, None])
+        miss = pip - plan.target_en_m
+    return Estimate(ok, fix, heading, t_s, altitude, descent_m_s, t_go, planned,
+                    plan_ground, pos, wind, glide_body, pip, miss)
+
+
+@dataclass(frozen=True)
 class WindIppLaw(Law):
     """Predicted-impact-point guidance with in-flight wind estimation (module docstring)."""
 
@@ -236,77 +367,11 @@ class WindIppLaw(Law):
              params: WindIppParams) -> tuple[WindIppState, GuidanceDecision]:
         """One decision for N drops (see the module docstring)."""
         n = obs.n_drops
+        est = estimate(state, obs, plan, params)
+        ok, fix, heading, t_s = est.ok, est.fix, est.heading, est.t_s
+        planned, plan_ground, pip, miss = est.planned, est.plan_ground, est.pip, est.miss
+        pos, wind, glide_body, t_go = est.pos, est.wind, est.glide_body, est.t_go
         with np.errstate(all='ignore'):
-            ok = obs.usable
-            fix = np.where(ok[:, None], obs.fix_enu_m, 0.0)
-            heading = np.where(ok, obs.heading_deg, 0.0)
-            altitude = np.maximum(fix[:, 2], 0.0)
-            t_s = np.where(ok & np.isfinite(obs.t_s), obs.t_s, 0.0)
-
-            # Plan: forecast drift per second and descent rate at this height, time to go.
-            dz = 25.0
-            above = np.minimum(altitude + dz, plan.release_altitude_m)
-            below = np.maximum(altitude - dz, 0.0)
-            t_above = _plan_value_at(plan, above, plan.t_s)
-            t_below = _plan_value_at(plan, below, plan.t_s)
-            span_s = np.maximum(t_below - t_above, 1e-6)
-            wind_fc = (plan.position_at_altitude_en_m(below)
-                       - plan.position_at_altitude_en_m(above)) / span_s[:, None]
-            descent_m_s = np.maximum((above - below) / span_s, 0.1)
-            t_ground = _plan_value_at(plan, np.zeros(n), plan.t_s)
-            t_go = np.maximum(t_ground - _plan_value_at(plan, altitude, plan.t_s), 0.0)
-            planned = plan.position_at_altitude_en_m(altitude)
-            plan_ground = plan.position_at_altitude_en_m(np.zeros(n))
-
-            # Filter: predict with wind + modelled glide, correct with the fix.
-            first = ok & ~state.initialized
-            dt = np.where(ok & state.initialized, t_s - state.t_last_s, 0.0)
-            dt = np.where(np.isfinite(dt) & (dt > 0.0), dt, 0.0)
-            glide_en = _body_to_en(state.glide_body, heading) * descent_m_s[:, None]
-            predicted = state.pos_en_m + (state.wind_en_m_s + glide_en) * dt[:, None]
-            residual = fix[:, :2] - predicted
-            update = ok & state.initialized & (dt > 0.0)
-            pos = np.where(update[:, None], predicted + params.alpha * residual, state.pos_en_m)
-            wind = np.where(update[:, None],
-                            state.wind_en_m_s + params.beta * residual
-                            / np.where(dt > 0.0, dt, 1.0)[:, None],
-                            state.wind_en_m_s)
-            ground_vel = obs.ground_velocity_enu_m_s[:, :2]
-            has_vel = update & np.isfinite(ground_vel).all(axis=1)
-            wind = np.where(has_vel[:, None],
-                            (1.0 - params.velocity_weight) * wind
-                            + params.velocity_weight * (ground_vel - glide_en), wind)
-            # First fix: the forecast wind a little below (the plan's first seconds are
-            # the canopy accelerating from the aircraft's drift, not the wind).
-            low = np.maximum(altitude - 4.0 * dz, 0.0)
-            low_hi = np.minimum(low + 2.0 * dz, plan.release_altitude_m)
-            low_span = np.maximum(_plan_value_at(plan, low, plan.t_s)
-                                  - _plan_value_at(plan, low_hi, plan.t_s), 1e-6)
-            wind_low = (plan.position_at_altitude_en_m(low)
-                        - plan.position_at_altitude_en_m(low_hi)) / low_span[:, None]
-            pos = np.where(first[:, None], fix[:, :2], pos)
-            wind = np.where(first[:, None], wind_low, wind)
-
-            # Modelled glide response over the interval just flown (first-order lag).
-            target_prev = glide_target_body(state.released, params)
-            tau = np.where(np.abs(target_prev).sum(axis=1) > 0.0, params.tau_on_s,
-                           params.tau_off_s)
-            decay = np.exp(-dt / tau)
-            glide_body = target_prev + (state.glide_body - target_prev) * decay[:, None]
-            glide_body = np.where(ok[:, None], glide_body, state.glide_body)
-            glide_en = _body_to_en(glide_body, heading) * descent_m_s[:, None]
-
-            # Predicted impact point with every riser pressurized from now on.
-            bias = wind - wind_fc
-            corr = params.wind_correlation_m
-            mean_descent = np.where(t_go > 0.0, altitude / np.maximum(t_go, 1e-6),
-                                    descent_m_s)
-            t_bias = (corr / np.maximum(mean_descent, 0.1)) * (1.0 - np.exp(-altitude / corr))
-            base = np.where(params.smooth_position, pos, fix[:, :2])
-            pip = (base + params.glide_gain * glide_en * params.tau_off_s
-                   + (plan_ground - planned) + params.bias_gain * bias * t_bias[:, None])
-            miss = pip - plan.target_en_m
-
             # Does an input pay?  The paper's cone / deadband / eq. (2) machinery, on the
             # predicted miss instead of the tracking error, with a tolerance that widens
             # as the gas is spent (an input must then remove more miss to be made).
