@@ -29,6 +29,7 @@ _BUILTIN = {
     'paper': 'agas_guidance.laws.paper:LAW',
     'none': 'agas_guidance.laws.none:LAW',
     'wind_ipp': 'agas_guidance.laws.wind_ipp:LAW',
+    'wind_hold': 'agas_guidance.laws.wind_hold:LAW',
 }
 """The laws of this package, name -> ``module:attribute``."""
 

@@ -264,14 +264,19 @@ class Estimate:
 
 
 def estimate(state: WindIppState, obs: Observation, plan: Plan,
-             params: WindEstimatorParams) -> Estimate:
+             params: WindEstimatorParams, gains: tuple[FloatArray, FloatArray] | None = None
+             ) -> Estimate:
     """
     Steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
 
     ``state`` needs the fields ``released``, ``initialized``, ``t_last_s``, ``pos_en_m``,
-    ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.
+    ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.  ``gains``, if given, are
+    per-row filter gains ``(alpha (N,), beta (N,))`` in place of ``params.alpha`` and
+    ``params.beta``.
     """
     n = obs.n_drops
+    alpha = params.alpha if gains is None else gains[0][:, None]
+    beta = params.beta if gains is None else gains[1][:, None]
     with np.errstate(all='ignore'):
         ok = obs.usable
         fix = np.where(ok[:, None], obs.fix_enu_m, 0.0)
@@ -302,9 +307,9 @@ def estimate(state: WindIppState, obs: Observation, plan: Plan,
         predicted = state.pos_en_m + (state.wind_en_m_s + glide_en) * dt[:, None]
         residual = fix[:, :2] - predicted
         update = ok & state.initialized & (dt > 0.0)
-        pos = np.where(update[:, None], predicted + params.alpha * residual, state.pos_en_m)
+        pos = np.where(update[:, None], predicted + alpha * residual, state.pos_en_m)
         wind = np.where(update[:, None],
-                        state.wind_en_m_s + params.beta * residual
+                        state.wind_en_m_s + beta * residual
                         / np.where(dt > 0.0, dt, 1.0)[:, None],
                         state.wind_en_m_s)
         ground_vel = obs.ground_velocity_enu_m_s[:, :2]

@@ -1,0 +1,281 @@
+"""
+Predicted-impact-point guidance that holds a riser while it pays (name ``wind_hold``).
+
+The gas pays for a *release*, not for the time a riser is held: holding a released riser
+costs nothing more.  The paper's law and ``wind_ipp`` choose the risers afresh at every
+decision from the body components of an error (eq. 2), so as the canopy turns (1.8 deg/s
+on average) the chosen riser changes and every change is a new input.  This law uses
+the wind estimator and the predicted impact point of ``wind_ipp`` (steps 1-3 of its
+docstring: the same code, :func:`agas_guidance.laws.wind_ipp.estimate`) and decides
+differently:
+
+4. **Which riser.**  Each riser drives the canopy opposite to itself; its drive
+   direction turns with the canopy.  The turn rate is estimated from successive compass
+   headings (a first-order filter, gain ``turn_gain``).  A riser's worth is its mean
+   alignment with the wanted direction (minus the predicted miss) over the next
+   ``lookahead_s`` seconds of turning, so the riser that will sweep *through* the wanted
+   direction is preferred to one that is about to leave it.  One riser at a time: two
+   adjacent risers give 0.8 of one riser's glide for two inputs (the plant's
+   ``two_riser_gain``, paper Fig. 16), less authority per input than one.
+5. **When to act.**  A held riser is kept (free) while its drive is within
+   ``acos(keep_cos)`` of the wanted direction and the predicted miss is above
+   ``off_m``; it is re-pressurized (free) otherwise.  A new release (one input) is made
+   only when the predicted miss exceeds ``on_m``, which runs linearly from
+   ``top_on_m`` at the release height (where the prediction is least certain) to
+   ``ground_on_m`` at the ground, times ``1 + scarcity * share of the budget spent``
+   (a late input must remove more miss), and not in the last ``min_t_go_s`` seconds of
+   the plan (the glide lags 4-5 s: an input then cannot pay).
+6. **Never past the budget**: no new release once ``budget_inputs`` are spent, whether
+   or not ``enforce_budget`` is set.
+
+Sources: as ``wind_ipp`` (its docstring).  The hold-while-aligned rule, the swept
+alignment and the thresholds are judgment.  Every default number of steps 4-5 is a
+calibration on this simulator's Monte Carlo seeds 11 and 12 (200 drops each,
+``benchmarks/bench_laws.py --seeds 11 12 --runs 200``); seeds 1, 2 and 3 were not used
+to choose them and are the validation (README, benchmarks/bench_laws.py).  The
+estimator's defaults are those of ``wind_ipp`` (calibrated there on seed 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .base import BoolArray, count_inputs, FloatArray, Law, make_decision, Observation
+from .wind_ipp import (
+    _body_to_en,
+    estimate,
+    RISER_DIRECTIONS_BODY,
+    WindEstimatorParams,
+    WindIppState,
+)
+from ..guidance_law import GAS_BUDGET_INPUTS, GuidanceDecision, GuidanceMode
+from ..planner import Plan
+
+
+@dataclass(frozen=True)
+class WindHoldParams(WindEstimatorParams):
+    """Parameters of ``wind_hold`` (settable with ``--law-param KEY=VALUE``)."""
+
+    lookahead_s: float = 15.0
+    """horizon over which a riser's alignment with the wanted direction is averaged, s."""
+    keep_cos: float = 0.7
+    """a held riser is kept while the cosine of its drive to the wanted direction is >= this."""
+    top_on_m: float = 60.0
+    """predicted miss that justifies a new input at the release height, m."""
+    ground_on_m: float = 15.0
+    """predicted miss that justifies a new input at the ground, m (linear in between)."""
+    off_m: float = 8.0
+    """predicted miss below which the held riser is re-pressurized, m."""
+    scarcity: float = 1.0
+    """``on_m`` grows by (1 + scarcity * share of the budget spent)."""
+    min_t_go_s: float = 3.0
+    """no new input when the plan's time to go is below this, s."""
+    turn_gain: float = 0.2
+    """gain of the turn-rate filter on successive compass headings, (0, 1]."""
+    alpha_smooth_fix: float = 0.25
+    """``alpha`` of the wind filter while the fixes are smooth (slowly wandering errors,
+    as GPS with selective availability); ``alpha`` / ``beta`` apply to noisy fixes."""
+    beta_smooth_fix: float = 0.035
+    """``beta`` of the wind filter while the fixes are smooth."""
+    noise_threshold_m: float = 10.0
+    """fixes are noisy when the filtered RMS of their second difference exceeds this, m."""
+    noise_gain: float = 0.1
+    """gain of the filter on the squared second difference of the fixes, (0, 1]."""
+    budget_inputs: int = GAS_BUDGET_INPUTS
+    enforce_budget: bool = False
+
+    def __post_init__(self) -> None:
+        """Check the ranges."""
+        super().__post_init__()
+
+        def need(ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(what)
+        need(self.lookahead_s >= 0.0, 'lookahead_s must be >= 0')
+        need(-1.0 <= self.keep_cos <= 1.0, 'keep_cos must be in [-1, 1]')
+        need(self.top_on_m >= self.ground_on_m >= self.off_m >= 0.0,
+             'top_on_m >= ground_on_m >= off_m >= 0 required')
+        need(self.scarcity >= 0.0, 'scarcity must be >= 0')
+        need(self.min_t_go_s >= 0.0, 'min_t_go_s must be >= 0')
+        need(0.0 < self.turn_gain <= 1.0, 'turn_gain must be in (0, 1]')
+        need(0.0 < self.alpha_smooth_fix <= 1.0, 'alpha_smooth_fix must be in (0, 1]')
+        need(0.0 < self.beta_smooth_fix <= self.alpha_smooth_fix,
+             'beta_smooth_fix must be in (0, alpha_smooth_fix]')
+        need(self.noise_threshold_m >= 0.0, 'noise_threshold_m must be >= 0')
+        need(0.0 < self.noise_gain <= 1.0, 'noise_gain must be in (0, 1]')
+        need(isinstance(self.budget_inputs, int) and self.budget_inputs >= 0,
+             'budget_inputs must be an integer >= 0')
+
+
+@dataclass
+class WindHoldState(WindIppState):
+    """What ``wind_hold`` remembers: the estimator's state and the turn-rate filter."""
+
+    heading_prev_deg: FloatArray
+    """(N,) compass heading at the last usable fix, deg."""
+    turn_rate_deg_s: FloatArray
+    """(N,) estimated turn rate, deg/s (clockwise positive)."""
+    has_rate: BoolArray
+    """(N,) the turn-rate filter has had its first heading difference."""
+    fix_prev_en_m: FloatArray
+    """(N, 2) the last usable fix, ENU, m."""
+    fix_prev2_en_m: FloatArray
+    """(N, 2) the one before, ENU, m."""
+    fix_count: np.ndarray
+    """(N,) usable fixes so far (counted up to 3), count."""
+    noise_ms_m2: FloatArray
+    """(N,) filtered mean square of the fixes' second difference per axis, m^2."""
+
+    def __post_init__(self) -> None:
+        """Coerce dtypes and shapes."""
+        super().__post_init__()
+        n = self.released.shape[0]
+        self.heading_prev_deg = np.array(self.heading_prev_deg, dtype=np.float64).reshape(n)
+        self.turn_rate_deg_s = np.array(self.turn_rate_deg_s, dtype=np.float64).reshape(n)
+        self.has_rate = np.array(self.has_rate, dtype=np.bool_).reshape(n)
+        self.fix_prev_en_m = np.array(self.fix_prev_en_m, dtype=np.float64).reshape(n, 2)
+        self.fix_prev2_en_m = np.array(self.fix_prev2_en_m, dtype=np.float64).reshape(n, 2)
+        self.fix_count = np.array(self.fix_count, dtype=np.int64).reshape(n)
+        self.noise_ms_m2 = np.array(self.noise_ms_m2, dtype=np.float64).reshape(n)
+
+
+def swept_alignment(miss_en_m: FloatArray, heading_deg: FloatArray,
+                    turn_rate_deg_s: FloatArray, horizon_s: FloatArray
+                    ) -> tuple[FloatArray, FloatArray]:
+    """
+    Return ``(cos_now, swept)`` of each riser's drive to the wanted direction, (N, 4).
+
+    The wanted direction is ``-miss``; a riser drives opposite to itself.  ``swept`` is
+    the mean cosine over ``horizon_s`` while the canopy turns at ``turn_rate_deg_s``
+    (the drive turns clockwise with the heading).
+    """
+    dist = np.hypot(miss_en_m[:, 0], miss_en_m[:, 1])
+    want = -miss_en_m / np.where(dist > 0.0, dist, 1.0)[:, None]
+    n = miss_en_m.shape[0]
+    drive = np.stack([_body_to_en(np.broadcast_to(-RISER_DIRECTIONS_BODY[k], (n, 2)),
+                                  heading_deg) for k in range(4)], axis=1)  # (N, 4, 2)
+    cos_now = drive[:, :, 0] * want[:, None, 0] + drive[:, :, 1] * want[:, None, 1]
+    sin_now = want[:, None, 0] * drive[:, :, 1] - want[:, None, 1] * drive[:, :, 0]
+    angle = np.arctan2(sin_now, cos_now)                    # counter-clockwise of wanted
+    sweep = (np.radians(turn_rate_deg_s) * horizon_s)[:, None]
+    small = np.abs(sweep) < 1e-6
+    swept = np.where(small, cos_now, (np.sin(angle) - np.sin(angle - sweep))
+                     / np.where(small, 1.0, sweep))
+    return cos_now, swept
+
+
+@dataclass(frozen=True)
+class WindHoldLaw(Law):
+    """Predicted-impact-point guidance, holding one riser while it pays (module docstring)."""
+
+    name: ClassVar[str] = 'wind_hold'
+    params_type: ClassVar[type] = WindHoldParams
+    state_type: ClassVar[type] = WindHoldState
+    description: ClassVar[str] = ('predicted-impact-point guidance with in-flight wind '
+                                  'estimation; holds one riser while it pays, within budget')
+
+    def initial_state(self, n: int, params: WindHoldParams) -> WindHoldState:
+        """Nothing released, no inputs, filters empty."""
+        zeros2 = np.zeros((n, 2))
+        return WindHoldState(np.zeros((n, 4), dtype=bool), np.zeros(n, dtype=np.int64),
+                             np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+                             np.zeros(n), zeros2, zeros2.copy(), zeros2.copy(),
+                             np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool),
+                             zeros2.copy(), zeros2.copy(), np.zeros(n, dtype=np.int64),
+                             np.zeros(n))
+
+    def step(self, state: WindHoldState, obs: Observation, plan: Plan,
+             params: WindHoldParams) -> tuple[WindHoldState, GuidanceDecision]:
+        """One decision for N drops (see the module docstring)."""
+        n = obs.n_drops
+        with np.errstate(all='ignore'):
+            # Fix noise: the second difference of successive fixes (white receiver noise
+            # shows in it; a slowly wandering error, as selective availability, does not).
+            usable = obs.usable
+            fix_en = np.where(usable[:, None], obs.fix_enu_m[:, :2], 0.0)
+            second = fix_en - 2.0 * state.fix_prev_en_m + state.fix_prev2_en_m
+            has_second = usable & (state.fix_count >= 2)
+            square = 0.5 * (second ** 2).sum(axis=1)
+            noise_ms = np.where(has_second & (state.fix_count >= 3),
+                                state.noise_ms_m2
+                                + params.noise_gain * (square - state.noise_ms_m2),
+                                np.where(has_second, square, state.noise_ms_m2))
+            noisy = noise_ms > params.noise_threshold_m ** 2
+            gains = (np.where(noisy, params.alpha, params.alpha_smooth_fix),
+                     np.where(noisy, params.beta, params.beta_smooth_fix))
+        est = estimate(state, obs, plan, params, gains)
+        ok = est.ok
+        with np.errstate(all='ignore'):
+            # Turn rate from successive headings.
+            dt = np.where(ok & state.initialized, est.t_s - state.t_last_s, 0.0)
+            dt = np.where(np.isfinite(dt) & (dt > 0.0), dt, 0.0)
+            step_ok = ok & state.initialized & (dt > 0.0)
+            delta = np.mod(est.heading - state.heading_prev_deg + 180.0, 360.0) - 180.0
+            measured = delta / np.where(dt > 0.0, dt, 1.0)
+            rate = np.where(step_ok & state.has_rate,
+                            state.turn_rate_deg_s
+                            + params.turn_gain * (measured - state.turn_rate_deg_s),
+                            np.where(step_ok, measured, state.turn_rate_deg_s))
+            has_rate = state.has_rate | step_ok
+
+            miss = est.miss
+            dist = np.hypot(miss[:, 0], miss[:, 1])
+            horizon = np.minimum(params.lookahead_s, np.maximum(est.t_go, 0.0))
+            cos_now, swept = swept_alignment(miss, est.heading, rate, horizon)
+            best = np.argmax(swept, axis=1)
+
+            held = state.released
+            single = held.sum(axis=1) == 1
+            current = np.argmax(held, axis=1)
+            cos_current = np.take_along_axis(cos_now, current[:, None], axis=1)[:, 0]
+            keep = single & (cos_current >= params.keep_cos) & (dist > params.off_m)
+
+            budget = max(int(params.budget_inputs), 0)
+            remaining = np.maximum(budget - state.inputs_used, 0)
+            spent_share = 1.0 - remaining / max(budget, 1)
+            share_h = np.clip(est.altitude / np.maximum(plan.release_altitude_m, 1.0), 0.0, 1.0)
+            on_m = ((params.ground_on_m + (params.top_on_m - params.ground_on_m) * share_h)
+                    * (1.0 + params.scarcity * spent_share))
+            wanted = ok & ~keep & (dist > on_m) & (est.t_go > params.min_t_go_s)
+            granted = wanted & (remaining > 0)
+            one_hot = np.arange(4)[None, :] == best[:, None]
+            command = np.where(keep[:, None], held, granted[:, None] & one_hot) & ok[:, None]
+            inputs_used = count_inputs(held, command, state.inputs_used)
+            mode = np.where(~ok, int(GuidanceMode.NO_FIX),
+                            np.where(command.any(axis=1), int(GuidanceMode.TRACKING),
+                                     np.where(wanted & ~granted, int(GuidanceMode.OUT_OF_GAS),
+                                              int(GuidanceMode.DRIFTING))))
+
+        new_state = WindHoldState(
+            released=command, inputs_used=inputs_used, control_on=command.any(axis=1),
+            initialized=state.initialized | ok,
+            t_last_s=np.where(ok, est.t_s, state.t_last_s), pos_en_m=est.pos,
+            wind_en_m_s=est.wind, glide_body=est.glide_body,
+            heading_prev_deg=np.where(ok, est.heading, state.heading_prev_deg),
+            turn_rate_deg_s=rate, has_rate=has_rate,
+            fix_prev_en_m=np.where(usable[:, None], fix_en, state.fix_prev_en_m),
+            fix_prev2_en_m=np.where(usable[:, None], state.fix_prev_en_m,
+                                    state.fix_prev2_en_m),
+            fix_count=np.where(usable, np.minimum(state.fix_count + 1, 3), state.fix_count),
+            noise_ms_m2=noise_ms)
+        nan2 = np.full((n, 2), np.nan)
+        decision = make_decision(
+            command, mode, inputs_used, params,
+            error_en_m=np.where(ok[:, None], est.fix[:, :2] - est.planned, nan2),
+            planned_en_m=np.where(ok[:, None], est.planned, nan2),
+            diagnostics={
+                'predicted_miss_east_m': np.where(ok, miss[:, 0], np.nan),
+                'predicted_miss_north_m': np.where(ok, miss[:, 1], np.nan),
+                'wind_east_m_s': np.where(ok, est.wind[:, 0], np.nan),
+                'wind_north_m_s': np.where(ok, est.wind[:, 1], np.nan),
+                't_go_s': np.where(ok, est.t_go, np.nan),
+                'turn_rate_deg_s': np.where(ok, rate, np.nan),
+                'fix_noise_rms_m': np.where(ok, np.sqrt(noise_ms), np.nan),
+            })
+        return new_state, decision
+
+
+LAW = WindHoldLaw()
