@@ -8,7 +8,8 @@
 * The controller keeps the books for any law: no release on invalid data, none past the
   budget, inputs counted as pressurized -> released.
 * A law's state survives a checkpoint exactly; a checkpoint of another law is refused.
-* wind_ipp beats the paper's law, paired on the same drops, inside the budget.
+* wind_ipp and wind_hold beat the paper's law, paired on the same drops, inside the
+  budget; wind_hold never makes two releases at once.
 * One-line errors (exit 2) for an unknown law, key or value on the command line.
 """
 
@@ -41,7 +42,7 @@ import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
 
-LAWS = ('paper', 'none', 'wind_ipp', 'example_proportional')
+LAWS = ('paper', 'none', 'wind_ipp', 'wind_hold', 'example_proportional')
 
 PAIRED_SEEDS = drop_seeds(11, 60)
 """The fixed set of drops of the paired acceptance test (60 drops of master seed 11)."""
@@ -67,7 +68,7 @@ def plan():
 
 
 def test_every_shipped_and_plugged_in_law_is_found_by_name() -> None:
-    """paper, none, wind_ipp and the example package's entry point are all known."""
+    """paper, none, wind_ipp, wind_hold and the example package's entry point are known."""
     assert set(LAWS) <= set(available_laws())
     assert law_version('example_proportional') == 'agas-example-law==0.1.0'
     assert law_version('paper').startswith('agas_guidance==')
@@ -138,7 +139,7 @@ def test_the_controller_keeps_the_books_for_any_law(plan) -> None:
     assert_array_equal(controller.state.inputs_used, 3)
 
 
-@pytest.mark.parametrize('law', ('paper', 'wind_ipp', 'example_proportional'))
+@pytest.mark.parametrize('law', ('paper', 'wind_ipp', 'wind_hold', 'example_proportional'))
 def test_a_law_state_survives_a_checkpoint_exactly(law: str, plan, tmp_path: Path) -> None:
     """state_to_json -> file -> state_from_json gives the state back; another law refuses it."""
     single = plan.row(0)
@@ -158,18 +159,29 @@ def test_a_law_state_survives_a_checkpoint_exactly(law: str, plan, tmp_path: Pat
         state_from_checkpoint(loaded, other)
 
 
-def test_wind_ipp_beats_the_paper_law_on_the_same_drops_inside_the_budget() -> None:
-    """Paired on 60 fixed drops, budget enforced: median miss below the paper's, <= 25 inputs."""
+@pytest.fixture(scope='module')
+def paired_drops():
+    """The paired drops, their plans and the paper law's result on them (budget enforced)."""
     scenarios = [draw_scenario(seed) for seed in PAIRED_SEEDS]
-    guidance = GuidanceParams(enforce_budget=True)
     plan = plan_scenarios(scenarios)
-    paper = fly(scenarios, law='paper', guidance=guidance, plan=plan)
-    wind = fly(scenarios, law='wind_ipp', guidance=guidance, plan=plan)
+    paper = fly(scenarios, law='paper', guidance=GuidanceParams(enforce_budget=True), plan=plan)
+    return scenarios, plan, paper
+
+
+@pytest.mark.parametrize('law', ('wind_ipp', 'wind_hold'))
+def test_a_wind_law_beats_the_paper_law_on_the_same_drops_inside_the_budget(
+        law: str, paired_drops) -> None:
+    """Paired on 60 fixed drops, budget enforced: median miss below the paper's, <= 25 inputs."""
+    scenarios, plan, paper = paired_drops
+    guidance = GuidanceParams(enforce_budget=True)
+    wind = fly(scenarios, law=law, guidance=guidance, plan=plan, record_tracks=len(scenarios))
     assert np.median(wind.miss_m) < np.median(paper.miss_m), (
-        f'wind_ipp CEP {np.median(wind.miss_m):.1f} m, paper {np.median(paper.miss_m):.1f} m')
+        f'{law} CEP {np.median(wind.miss_m):.1f} m, paper {np.median(paper.miss_m):.1f} m')
     assert wind.inputs_used.max() <= guidance.budget_inputs
+    if law == 'wind_hold':  # one riser at a time: two give less glide for two inputs
+        assert max(int(t['released'].sum(axis=1).max()) for t in wind.tracks) == 1
     # The law stays inside the budget by itself, without the controller's refusal.
-    free = fly(scenarios, law='wind_ipp', plan=plan)
+    free = fly(scenarios, law=law, plan=plan)
     assert free.inputs_used.max() <= guidance.budget_inputs
 
 

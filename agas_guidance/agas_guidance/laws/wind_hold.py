@@ -59,7 +59,7 @@ from ..planner import Plan
 class WindHoldParams(WindEstimatorParams):
     """Parameters of ``wind_hold`` (settable with ``--law-param KEY=VALUE``)."""
 
-    lookahead_s: float = 15.0
+    lookahead_s: float = 25.0
     """horizon over which a riser's alignment with the wanted direction is averaged, s."""
     keep_cos: float = 0.7
     """a held riser is kept while the cosine of its drive to the wanted direction is >= this."""
