@@ -2,7 +2,7 @@
 Guidance laws: interface, registry by name, and the shipped laws.
 
 The interface is :mod:`.base`, the registry :mod:`.registry`; the shipped laws are
-``paper``, ``none`` and ``wind_ipp``.
+``paper``, ``none``, ``wind_ipp`` and ``wind_hold``.
 """
 
 from .base import (

@@ -9,6 +9,11 @@ the wind estimator and the predicted impact point of ``wind_ipp`` (steps 1-3 of 
 docstring: the same code, :func:`agas_guidance.laws.wind_ipp.estimate`) and decides
 differently:
 
+3a. **Filter gains by fix noise.**  The filtered RMS of the fixes' second difference
+   tells white receiver noise (SA off in this simulator: about 15-24 m) from a slowly
+   wandering error (SA on: about 5 m); above ``noise_threshold_m`` the fixes are noisy
+   and the filter uses ``alpha`` / ``beta`` (those of ``wind_ipp``), else the faster
+   ``alpha_smooth_fix`` / ``beta_smooth_fix``, which follow a smooth fix closely.
 4. **Which riser.**  Each riser drives the canopy opposite to itself; its drive
    direction turns with the canopy.  The turn rate is estimated from successive compass
    headings (a first-order filter, gain ``turn_gain``).  A riser's worth is its mean
@@ -29,11 +34,19 @@ differently:
    or not ``enforce_budget`` is set.
 
 Sources: as ``wind_ipp`` (its docstring).  The hold-while-aligned rule, the swept
-alignment and the thresholds are judgment.  Every default number of steps 4-5 is a
-calibration on this simulator's Monte Carlo seeds 11 and 12 (200 drops each,
-``benchmarks/bench_laws.py --seeds 11 12 --runs 200``); seeds 1, 2 and 3 were not used
-to choose them and are the validation (README, benchmarks/bench_laws.py).  The
-estimator's defaults are those of ``wind_ipp`` (calibrated there on seed 1).
+alignment, the noise classifier and the thresholds are judgment.
+
+Calibration and validation.  The defaults of steps 3a-5 (``lookahead_s``, ``keep_cos``,
+``top_on_m``, ``alpha_smooth_fix``, ``beta_smooth_fix``, ``noise_threshold_m``; the rest
+were tried and left at their first value) are a calibration on this simulator's Monte
+Carlo seeds 11 and 12, 200 drops each, budget enforced (mean CEP of the two 52.2 m with
+``lookahead_s`` 15, 50.2 m with 25; ``wind_ipp`` 56.6 m).  ``alpha`` / ``beta`` and the
+rest of the estimator are ``wind_ipp``'s (calibrated there on seed 1).  Seeds 1, 2 and
+3 were not used to choose them; on them (600 drops each, budget enforced,
+``python benchmarks/bench_laws.py``) the CEP is 51.0 / 56.3 / 56.1 m (``wind_ipp``
+52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7 / 76.8 m), at most 25 inputs: the
+paper's 50 m goal is not met.  The remaining miss is mostly SA-on drops (CEP 64-81 m
+against 35-37 m with SA off) and old forecasts (4-6 h: 65-109 m).
 """
 
 from __future__ import annotations

@@ -267,7 +267,7 @@ def estimate(state: WindIppState, obs: Observation, plan: Plan,
              params: WindEstimatorParams, gains: tuple[FloatArray, FloatArray] | None = None
              ) -> Estimate:
     """
-    Steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
+    Run steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
 
     ``state`` needs the fields ``released``, ``initialized``, ``t_last_s``, ``pos_en_m``,
     ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.  ``gains``, if given, are
