@@ -161,7 +161,7 @@ def test_a_law_state_survives_a_checkpoint_exactly(law: str, plan, tmp_path: Pat
 
 @pytest.fixture(scope='module')
 def paired_drops():
-    """The paired drops, their plans and the paper law's result on them (budget enforced)."""
+    """Return the paired drops, their plans and the paper law's result (budget enforced)."""
     scenarios = [draw_scenario(seed) for seed in PAIRED_SEEDS]
     plan = plan_scenarios(scenarios)
     paper = fly(scenarios, law='paper', guidance=GuidanceParams(enforce_budget=True), plan=plan)
