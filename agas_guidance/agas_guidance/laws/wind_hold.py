@@ -12,7 +12,7 @@ differently:
 3a. **Filter gains by fix noise.**  The filtered RMS of the fixes' second difference
    tells white receiver noise (SA off in this simulator: about 15-24 m) from a slowly
    wandering error (SA on: about 5 m); above ``noise_threshold_m`` the fixes are noisy
-   and the filter uses ``alpha`` / ``beta`` (those of ``wind_ipp``), else the faster
+   and the filter uses ``alpha`` / ``beta``, else the faster
    ``alpha_smooth_fix`` / ``beta_smooth_fix``, which follow a smooth fix closely.
 4. **Which riser.**  Each riser drives the canopy opposite to itself; its drive
    direction turns with the canopy.  The turn rate is estimated from successive compass
@@ -37,16 +37,20 @@ Sources: as ``wind_ipp`` (its docstring).  The hold-while-aligned rule, the swep
 alignment, the noise classifier and the thresholds are judgment.
 
 Calibration and validation.  The defaults of steps 3a-5 (``lookahead_s``, ``keep_cos``,
-``top_on_m``, ``alpha_smooth_fix``, ``beta_smooth_fix``, ``noise_threshold_m``; the rest
-were tried and left at their first value) are a calibration on this simulator's Monte
-Carlo seeds 11 and 12, 200 drops each, budget enforced (mean CEP of the two 52.2 m with
-``lookahead_s`` 15, 50.2 m with 25; ``wind_ipp`` 56.6 m).  ``alpha`` / ``beta`` and the
-rest of the estimator are ``wind_ipp``'s (calibrated there on seed 1).  Seeds 1, 2 and
-3 were not used to choose them; on them (600 drops each, budget enforced,
-``python benchmarks/bench_laws.py``) the CEP is 51.0 / 56.3 / 56.1 m (``wind_ipp``
-52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7 / 76.8 m), at most 25 inputs: the
-paper's 50 m goal is not met.  The remaining miss is mostly SA-on drops (CEP 64-81 m
-against 35-37 m with SA off) and old forecasts (4-6 h: 65-109 m).
+``top_on_m``, ``alpha_smooth_fix``, ``beta_smooth_fix``) and ``beta`` (0.01;
+``wind_ipp``: 0.005) are a calibration on this simulator's Monte Carlo
+seeds 11 and 12, 200 drops each, budget enforced (``benchmarks/bench_laws.py --seeds 11
+12 --runs 200``; the mean CEP of the two went from 57.7 m with the first guesses to
+48.6 m; ``wind_ipp`` there: 56.6 m); the other parameters were tried and left at their
+first value.  ``noise_threshold_m`` lies between the second-difference RMS measured on
+seed 11 after ten fixes (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
+``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated
+there on seed 1).  Seeds 1, 2 and 3 were not used to choose them; on them (600 drops
+each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0 (50.03) /
+55.2 / 53.9 m (``wind_ipp`` 52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7 / 76.8
+m), at most 25 inputs: the paper's 50 m goal is not met.  The remaining miss is mostly
+SA-on drops (CEP 62-74 m against 33-34 m with SA off) and old forecasts (4-6 h:
+66-109 m).
 """
 
 from __future__ import annotations
@@ -72,6 +76,9 @@ from ..planner import Plan
 class WindHoldParams(WindEstimatorParams):
     """Parameters of ``wind_hold`` (settable with ``--law-param KEY=VALUE``)."""
 
+    beta: float = 0.01
+    """velocity (wind) gain of the alpha-beta filter on noisy fixes, in (0, alpha]
+    (``wind_ipp``: 0.005; calibration, module docstring)."""
     lookahead_s: float = 25.0
     """horizon over which a riser's alignment with the wanted direction is averaged, s."""
     keep_cos: float = 0.7
@@ -91,7 +98,7 @@ class WindHoldParams(WindEstimatorParams):
     alpha_smooth_fix: float = 0.25
     """``alpha`` of the wind filter while the fixes are smooth (slowly wandering errors,
     as GPS with selective availability); ``alpha`` / ``beta`` apply to noisy fixes."""
-    beta_smooth_fix: float = 0.035
+    beta_smooth_fix: float = 0.015
     """``beta`` of the wind filter while the fixes are smooth."""
     noise_threshold_m: float = 10.0
     """fixes are noisy when the filtered RMS of their second difference exceeds this, m."""
