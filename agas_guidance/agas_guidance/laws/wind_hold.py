@@ -21,7 +21,7 @@ differently:
    ``lookahead_s`` seconds of turning, so the riser that will sweep *through* the wanted
    direction is preferred to one that is about to leave it.  One riser at a time: two
    adjacent risers give 0.8 of one riser's glide for two inputs (the plant's
-   ``two_riser_gain``, paper Fig. 16), less authority per input than one.
+   ``two_riser_gain``, a judgment from paper Fig. 16), less authority per input.
 5. **When to act.**  A held riser is kept (free) while its drive is within
    ``acos(keep_cos)`` of the wanted direction and the predicted miss is above
    ``off_m``; it is re-pressurized (free) otherwise.  A new release (one input) is made
@@ -40,10 +40,10 @@ Calibration and validation.  The defaults of steps 3a-5 (``lookahead_s``, ``keep
 ``top_on_m``, ``alpha_smooth_fix``, ``beta_smooth_fix``) and ``beta`` (0.01;
 ``wind_ipp``: 0.005) are a calibration on this simulator's Monte Carlo
 seeds 11 and 12, 200 drops each, budget enforced (``benchmarks/bench_laws.py --seeds 11
-12 --runs 200``; the mean CEP of the two went from 57.7 m with the first guesses to
-48.6 m; ``wind_ipp`` there: 56.6 m); the other parameters were tried and left at their
+12 --runs 200`` prints CEP 51.1 / 46.2 m; the mean of the two went from 57.7 m with
+the first guesses to 48.6 m; ``wind_ipp`` there: 56.6 m); the other parameters were tried and left at their
 first value.  ``noise_threshold_m`` lies between the second-difference RMS measured on
-seed 11 after ten fixes (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
+seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
 ``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated
 there on seed 1).  Seeds 1, 2 and 3 were not used to choose them; on them (600 drops
 each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0 (50.03) /
