@@ -42,8 +42,8 @@ Calibration and validation.  The defaults of steps 3a-5 (``lookahead_s``, ``keep
 seeds 11 and 12, 200 drops each, budget enforced (``benchmarks/bench_laws.py --seeds 11
 12 --runs 200`` prints CEP 51.1 / 46.2 m; the mean of the two went from 57.7 m with
 the first guesses to 48.6 m; ``wind_ipp`` there: 56.6 m); the other parameters were
-tried and left at their first value.  ``noise_threshold_m`` lies between the second-difference RMS measured on
-seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
+tried and left at their first value.  ``noise_threshold_m`` lies between the
+second-difference RMS measured on seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
 ``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated
 there on seed 1).  Seeds 1, 2 and 3 were not used to choose them; on them (600 drops
 each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0 (50.03) /
