@@ -38,18 +38,19 @@ alignment, the noise classifier and the thresholds are judgment.
 
 Calibration and validation.  The defaults of steps 3a-5 (``lookahead_s``, ``keep_cos``,
 ``top_on_m``, ``alpha_smooth_fix``, ``beta_smooth_fix``) and ``beta`` (0.01;
-``wind_ipp``: 0.005) are a calibration on this simulator's Monte Carlo
-seeds 11 and 12, 200 drops each, budget enforced (``benchmarks/bench_laws.py --seeds 11
-12 --runs 200`` prints CEP 51.1 / 46.2 m; the mean of the two went from 57.7 m with
-the first guesses to 48.6 m; ``wind_ipp`` there: 56.6 m); the other parameters were
-tried and left at their first value.  ``noise_threshold_m`` lies between the
-second-difference RMS measured on seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
-``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated
-there on seed 1).  Seeds 1, 2 and 3 were not used to choose them; on them (600 drops
-each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0 (50.03) /
-55.2 / 53.9 m (``wind_ipp`` 52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7 / 76.8
-m), at most 25 inputs: the paper's 50 m goal is not met.  The remaining miss is mostly
-SA-on drops (CEP 62-74 m against 33-34 m with SA off) and old forecasts (4-6 h:
+``wind_ipp``: 0.005) are a calibration on this simulator's Monte Carlo seeds 11 and 12,
+200 drops each, budget enforced: ``benchmarks/bench_laws.py --seeds 11 12 --runs 200``
+prints CEP 51.1 / 46.2 m (the mean of the two went from 57.7 m with the first guesses to
+48.6 m; ``wind_ipp`` there: 56.6 m).  The other parameters were tried and left at their
+first value.  ``noise_threshold_m`` lies between the second-difference RMS measured on
+seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
+``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated there on seed 1).
+
+Seeds 1, 2 and 3 were not used to choose any of them: they are the validation.  On them
+(600 drops each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0
+(50.03) / 55.2 / 53.9 m (``wind_ipp`` 52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7
+/ 76.8 m), at most 25 inputs: the paper's 50 m goal is not met.  The remaining miss is
+mostly SA-on drops (CEP 62-74 m against 33-34 m with SA off) and old forecasts (4-6 h:
 66-109 m).
 """
 
