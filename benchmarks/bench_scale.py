@@ -24,7 +24,7 @@ import subprocess
 import sys
 import tempfile
 
-STUDY = r'''
+STUDY = r"""
 import json, resource, sys, time
 from pathlib import Path
 from agas_tools.study_engine import Engine, run_chunked_study, StudySpec
@@ -43,7 +43,7 @@ def main():
 
 if __name__ == '__main__':
     main()
-'''
+"""
 
 
 def _load() -> str:

@@ -99,8 +99,9 @@ class Chunk:
     start: int
     stop: int
     columns: dict[str, NDArray]
-    tracks: list[dict[str, NDArray]]
-    wall_s: dict[str, float]
+    tracks: list[dict[str, Any]]
+    wall_s: dict[str, Any]
+    """Seconds per stage, and ``meta``: the law and its parameters."""
 
 
 def fly_chunk(start: int, stop: int, spec: StudySpec,
@@ -163,7 +164,7 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
             'law_version': base.law_version, 'budget_enforced': base.budget_enforced}
     return Chunk(start, stop, columns, [*base.tracks, *(
         {**t, 'uncontrolled': True} for t in (free.tracks if controlled and free else []))],
-        {**times, 'meta': meta})  # type: ignore[dict-item]
+        {**times, 'meta': meta})
 
 
 FACTOR_FIELDS = ('seed', 'release_altitude_m', 'release_offset_east_m',
@@ -379,7 +380,7 @@ def fly_columns(spec: StudySpec, engine: Engine, names: Iterable[str],
     ranges = chunk_ranges(spec.runs, chunk_drops)
     for (start, _), chunk in engine.run_chunks(fly_chunk, ranges, spec, progress=stage):
         parts[start] = {name: chunk.columns[name] for name in names}
-        meta = dict(chunk.wall_s['meta'])  # type: ignore[arg-type]
+        meta = dict(chunk.wall_s['meta'])
     order = sorted(parts)
     return ({name: np.concatenate([parts[start][name] for start in order]) for name in names},
             meta)
@@ -569,7 +570,6 @@ def run_chunked_study(spec: StudySpec, out_dir: Path, engine: Engine,
     of planning, controlled, uncontrolled (from the workers) and writing.
     """
     from agas_guidance.study_config import LawChoice, StudyConfig
-
     from agas_tools.montecarlo import PAPER_RESULTS
 
     t_start = time.perf_counter()
@@ -597,9 +597,9 @@ def run_chunked_study(spec: StudySpec, out_dir: Path, engine: Engine,
             while next_start in pending:  # write in index order (bounded: the window)
                 ready = pending.pop(next_start)
                 writer.write(ready.columns)
-                meta = dict(ready.wall_s['meta'])  # type: ignore[arg-type]
+                meta = dict(ready.wall_s['meta'])
                 for key in busy:
-                    busy[key] += float(ready.wall_s.get(key, 0.0))  # type: ignore[arg-type]
+                    busy[key] += float(ready.wall_s.get(key, 0.0))
                 sums.add(ready.columns, spec.guidance.budget_inputs)
                 sample.add(ready)
                 next_start = ready.stop
@@ -641,9 +641,9 @@ def run_chunked_study(spec: StudySpec, out_dir: Path, engine: Engine,
 
 def sample_plots(sample: PlotSample, summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
     """Draw the study's plots (``agas_tools.mc_plots``) of the kept drops and tracks."""
-    from agas_tools.mc_plots import montecarlo_plots
-
     from types import SimpleNamespace
+
+    from agas_tools.mc_plots import montecarlo_plots
 
     def result(prefix: str, tracks: list) -> SimpleNamespace:
         landing = np.column_stack([sample.column(f'{prefix}landing_east_m'),

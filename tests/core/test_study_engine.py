@@ -18,14 +18,20 @@ import socket
 import subprocess
 import sys
 
+from agas_tools.cli import main as agas
+from agas_tools.processes import ManagedProcess
+from agas_tools.study_engine import (
+    drop_seed_slice,
+    Engine,
+    median_of,
+    order_statistic,
+    percentile_of,
+    run_chunked_study,
+    StudySpec,
+)
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
-from agas_tools.cli import main as agas
-from agas_tools.processes import ManagedProcess
-from agas_tools.study_engine import (drop_seed_slice, Engine, median_of, order_statistic,
-                                     percentile_of, run_chunked_study, StudySpec)
 
 RUNS = 40
 SEED = 7

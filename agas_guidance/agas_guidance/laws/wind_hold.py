@@ -271,7 +271,8 @@ class WindHoldLaw(Law):
                                               int(GuidanceMode.DRIFTING))))
 
         new_state = WindHoldState(
-            released=command, inputs_used=inputs_used, control_on=command.any(axis=1),
+            released=command, inputs_used=inputs_used,
+            control_on=np.asarray(command.any(axis=1), dtype=bool),
             initialized=state.initialized | ok,
             t_last_s=np.where(ok, est.t_s, state.t_last_s), pos_en_m=est.pos,
             wind_en_m_s=est.wind, glide_body=est.glide_body,

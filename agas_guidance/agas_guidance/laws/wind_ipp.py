@@ -204,7 +204,7 @@ def _plan_value_at(plan: Plan, altitude_m: FloatArray, values: FloatArray) -> Fl
             + np.take_along_axis(values, upper, axis=1)[:, 0] * fraction)
 
 
-def glide_target_body(released: BoolArray, params: WindIppParams) -> FloatArray:
+def glide_target_body(released: BoolArray, params: WindEstimatorParams) -> FloatArray:
     """
     Return the modelled steady glide vector (body axes, glide ratio) of a riser command.
 

@@ -87,8 +87,13 @@ def print_summary(s: dict, files: list) -> None:
 
 def run_chunked(args: argparse.Namespace) -> int:
     """``agas montecarlo`` in chunks (--workers / --scheduler / --chunk-size)."""
-    from agas_tools.study_engine import (DEFAULT_CHUNK_DROPS, engine_from_args, EngineError,
-                                         run_chunked_study, StudySpec)
+    from agas_tools.study_engine import (
+        DEFAULT_CHUNK_DROPS,
+        engine_from_args,
+        EngineError,
+        run_chunked_study,
+        StudySpec,
+    )
 
     chunk = DEFAULT_CHUNK_DROPS if args.chunk_size is None else args.chunk_size
     try:
