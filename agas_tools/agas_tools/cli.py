@@ -11,21 +11,41 @@ import importlib
 import os
 import pkgutil
 import sys
+from typing import NoReturn
 
 from agas_tools import commands
+from agas_tools.errors import AgasError, EXIT_USAGE, report
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` and exit 2."""
+        report(None, f'{message} (see {self.prog} --help)', sys.stderr, prefix=self.prog)
+        sys.exit(EXIT_USAGE)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Parser with every subcommand of :mod:`agas_tools.commands`."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='agas',
         description='AGAS guided-airdrop software-in-the-loop: fly, record, replay and '
                     'study the guidance of a guided round parachute.')
-    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=OneLineParser)
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f'{commands.__name__}.{info.name}')
         module.register(sub)
     return parser
+
+
+def command_name(args: argparse.Namespace) -> str:
+    """The command as typed, e.g. ``bag recover`` (for the error line)."""
+    words = [args.command]
+    for dest in ('bag_command', 'canopy_command', 'config_action'):
+        if getattr(args, dest, None):
+            words.append(getattr(args, dest))
+    return ' '.join(words)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,9 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, 'func', None) is None:
         parser.print_help()
-        return 0 if args.command is None else 2
+        return 0 if args.command is None else EXIT_USAGE
     try:
         return int(args.func(args) or 0)
+    except AgasError as error:  # a usage error (2) or a run failure (1): one line
+        report(command_name(args), error, sys.stderr)
+        return error.exit_code
     except KeyboardInterrupt:
         print('agas: interrupted', file=sys.stderr)
         return 130

@@ -2,7 +2,7 @@
 
 :func:`build_profile` checks everything before anything starts (the plan file and its
 origin, ``--target`` against the plan's target, the checkpoint, the options and the
-guidance parameter overrides) and raises :class:`FlyError` with one line otherwise.
+guidance parameter overrides) and raises :class:`UsageError` with one line otherwise.
 
 :class:`FlySupervisor` then starts, in the namespace of the profile, on the ROS domain of
 the environment (or ``--domain-id``; no isolation: the drivers must be heard), on wall
@@ -45,6 +45,8 @@ from agas_msgs.conventions import listening_qos, QOS_COMMAND, TOPIC_RISER_COMMAN
 from agas_msgs.conventions import TOPIC_STATUS
 from agas_msgs.msg import GuidanceStatus, RiserCommand
 from agas_msgs.node_support import StopSignals
+from agas_tools.errors import AgasError, EXIT_OK, EXIT_USAGE, RunFailure
+from agas_tools.errors import UsageError
 from agas_tools.processes import describe_exit, ManagedProcess, stop_all
 import rclpy
 from rclpy.context import Context
@@ -52,10 +54,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 import yaml
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_CONFIG_ERROR = 2
 
 PLANNER_NAME = 'trajectory_planner'
 PLANNER_MODULE = 'agas_guidance.planner_node'
@@ -73,18 +71,6 @@ MODE_NAMES = {int(getattr(GuidanceStatus, n)): n[len('MODE_'):]
               for n in dir(GuidanceStatus) if n.startswith('MODE_')}
 PHASE_NAMES = {int(getattr(GuidanceStatus, n)): n[len('PHASE_'):]
                for n in dir(GuidanceStatus) if n.startswith('PHASE_')}
-
-
-class FlyError(Exception):
-    """An option, the plan file or the checkpoint is unusable (exit code 2)."""
-
-
-class FlyFailure(Exception):
-    """The run cannot go on; ``code`` is the exit code."""
-
-    def __init__(self, message: str, code: int) -> None:
-        super().__init__(message)
-        self.code = code
 
 
 @dataclass
@@ -121,7 +107,7 @@ def parse_overrides(texts: list[str]) -> dict[str, Any]:
     """``NAME:=VALUE`` strings -> guidance parameters (values read as YAML, as ``-p``).
 
     Raises:
-        FlyError: for a malformed text, a parameter the guidance does not have, or one the
+        UsageError: for a malformed text, a parameter the guidance does not have, or one the
             profile sets itself.
     """
     known = set(GuidanceNodeConfig.__dataclass_fields__)
@@ -129,12 +115,12 @@ def parse_overrides(texts: list[str]) -> dict[str, Any]:
     for text in texts:
         name, sep, value = text.partition(':=')
         if not sep or not name:
-            raise FlyError(f'-p {text!r}: expected NAME:=VALUE')
+            raise UsageError(f'-p {text!r}: expected NAME:=VALUE')
         if name in FIXED_PARAMETERS:
-            raise FlyError(f'-p {name}: set by the hardware profile, not overridable')
+            raise UsageError(f'-p {name}: set by the hardware profile, not overridable')
         if name not in known:
-            raise FlyError(f'-p {name}: the guidance has no such parameter; it has: '
-                           f'{", ".join(sorted(known))}')
+            raise UsageError(f'-p {name}: the guidance has no such parameter; it has: '
+                             f'{", ".join(sorted(known))}')
         try:
             overrides[name] = yaml.safe_load(value) if value else ''
         except yaml.YAMLError:
@@ -146,25 +132,25 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
     """Check every option, the plan file and the checkpoint; return what to start.
 
     Raises:
-        FlyError: one line saying what is wrong.
+        UsageError: one line saying what is wrong.
     """
     try:
         record = read_plan_file(args.plan)  # no default origin: the file must have one
     except OSError as error:
-        raise FlyError(f'--plan: cannot read {args.plan}: {error.strerror}') from None
+        raise UsageError(f'--plan: cannot read {args.plan}: {error.strerror}') from None
     except ValueError as error:
-        raise FlyError(f'--plan: {error}') from None
+        raise UsageError(f'--plan: {error}') from None
     if not re.fullmatch(r'(/[A-Za-z][A-Za-z0-9_]*)+', args.namespace):
-        raise FlyError(f'--namespace {args.namespace!r} is not an absolute ROS namespace')
+        raise UsageError(f'--namespace {args.namespace!r} is not an absolute ROS namespace')
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        raise FlyError(f'--domain-id must be in [0, 232], got {args.domain_id}')
+        raise UsageError(f'--domain-id must be in [0, 232], got {args.domain_id}')
     if args.max_restarts < 0:
-        raise FlyError(f'--max-restarts must be >= 0, got {args.max_restarts}')
+        raise UsageError(f'--max-restarts must be >= 0, got {args.max_restarts}')
     overrides = parse_overrides(args.parameters)
     tolerance_m = overrides.get('target_tolerance_m', DataCheckParams.target_tolerance_m)
     if isinstance(tolerance_m, bool) or not isinstance(tolerance_m, (int, float)) \
             or not tolerance_m >= 0.0:
-        raise FlyError(f'-p target_tolerance_m must be a number >= 0, got {tolerance_m!r}')
+        raise UsageError(f'-p target_tolerance_m must be a number >= 0, got {tolerance_m!r}')
 
     plan, origin = record.plan, record.origin
     target_en_m = (float(plan.target_en_m[0, 0]), float(plan.target_en_m[0, 1]))
@@ -172,13 +158,13 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
     if args.target is not None:
         lat, lon = args.target
         if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
-            raise FlyError(f'--target {lat} {lon} is not a latitude and longitude in degrees')
+            raise UsageError(f'--target {lat} {lon} is not a latitude and longitude in degrees')
         east_m, north_m, _ = origin.geodetic_to_enu(lat, lon, origin.alt_m)
         distance_m = math.hypot(east_m - target_en_m[0], north_m - target_en_m[1])
         if not distance_m <= tolerance_m:
-            raise FlyError(f'--plan {args.plan} is for the target ({plan_lat:.6f}, '
-                           f'{plan_lon:.6f}), {distance_m:.1f} m from --target ({lat:.6f}, '
-                           f'{lon:.6f}); tolerance {tolerance_m:g} m')
+            raise UsageError(f'--plan {args.plan} is for the target ({plan_lat:.6f}, '
+                             f'{plan_lon:.6f}), {distance_m:.1f} m from --target ({lat:.6f}, '
+                             f'{lon:.6f}); tolerance {tolerance_m:g} m')
     else:
         lat, lon = plan_lat, plan_lon
 
@@ -187,13 +173,13 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
     if args.checkpoint is not None:
         path = args.checkpoint.resolve()
         if not path.parent.is_dir():
-            raise FlyError(f'--checkpoint: directory of {args.checkpoint} does not exist')
+            raise UsageError(f'--checkpoint: directory of {args.checkpoint} does not exist')
         try:
             load_checkpoint(path, plan_digest(plan), target_en_m, log=notes.append)
         except ValueError as error:
-            raise FlyError(f'--checkpoint: {error}') from None
+            raise UsageError(f'--checkpoint: {error}') from None
         except OSError as error:
-            raise FlyError(f'--checkpoint: cannot read {path}: {error.strerror}') from None
+            raise UsageError(f'--checkpoint: cannot read {path}: {error.strerror}') from None
         checkpoint = str(path)
 
     guidance: dict[str, Any] = {
@@ -213,7 +199,7 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
             law, law_values = law_from_args(argparse.Namespace(
                 law=str(guidance.get('law', 'paper')), law_param=args.law_param))
     except LawError as error:
-        raise FlyError(str(error)) from None
+        raise UsageError(str(error)) from None
     if law is not None:
         guidance['law'] = law
     if law_values:
@@ -230,7 +216,7 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
         from agas_tools.foxglove_bridge import DEFAULT_PORT
         port = args.foxglove_port if args.foxglove_port is not None else DEFAULT_PORT
         if not 1 <= port <= 65535:
-            raise FlyError(f'--foxglove-port must be in [1, 65535], got {port}')
+            raise UsageError(f'--foxglove-port must be in [1, 65535], got {port}')
         foxglove = {'port': int(port), 'host': str(args.foxglove_host), 'use_sim_time': False}
     return FlyProfile(summary, args.namespace, args.domain_id, args.run_dir, guidance,
                       planner, args.max_restarts, notes, foxglove,
@@ -344,22 +330,22 @@ class FlySupervisor:
         self.say(f'started {name:<20} pid {proc.pid:<7} log {log_path}')
 
     def _supervise(self, env: Mapping[str, str]) -> None:
-        """Restart a node that died; FlyFailure if it refused to start or keeps dying."""
+        """Restart a node that died; RunFailure if it refused to start or keeps dying."""
         for name, proc in list(self.processes.items()):
             code = proc.poll()
             if code is None:
                 continue
             proc.stop(timeout_s=0.5)  # reaps it and closes its log
             tail = proc.log_tail(6)
-            if code == EXIT_CONFIG_ERROR:
+            if code == EXIT_USAGE:
                 errors = [line for line in tail.splitlines() if ': error:' in line]
-                raise FlyFailure(f'{name} refused to start: '
-                                 f'{errors[-1] if errors else tail}', EXIT_CONFIG_ERROR)
+                raise UsageError(f'{name} refused to start: '
+                                 f'{errors[-1] if errors else tail}')
             restarts = self.starts[name] - 1
             if restarts >= self.profile.max_restarts:
-                raise FlyFailure(f'{name} (pid {proc.pid}) died ({describe_exit(code)}) '
+                raise RunFailure(f'{name} (pid {proc.pid}) died ({describe_exit(code)}) '
                                  f'after {restarts} restarts; giving up. Last log lines:\n'
-                                 f'{tail}', EXIT_FAILED)
+                                 f'{tail}')
             self.say(f'{name} (pid {proc.pid}) died: {describe_exit(code)}; restarting '
                      f'({restarts + 1} of {self.profile.max_restarts})')
             self._start(name, env)
@@ -383,7 +369,7 @@ class FlySupervisor:
                      for name, _module, params in nodes}
         except OSError as error:
             print(f'agas fly: error: cannot write the run directory: {error}', file=self.err)
-            return EXIT_CONFIG_ERROR
+            return EXIT_USAGE
         for name, module, _params in nodes:
             self.commands[name] = [sys.executable, '-m', module, '--ros-args', '-r',
                                    f'__ns:={profile.namespace}', '--params-file',
@@ -428,13 +414,13 @@ class FlySupervisor:
                              f'SIGTERM (kill -INT {os.getpid()})')
         except KeyboardInterrupt:
             self.say('stopping (Ctrl-C / SIGTERM)')
-        except FlyFailure as failure:
+        except AgasError as failure:
             self.say(f'error: {failure}')
             try:
                 print(f'agas fly: error: {failure}', file=self.err, flush=True)
             except (OSError, ValueError):
                 _silence(sys.stderr)
-            code = failure.code
+            code = failure.exit_code
         finally:
             codes = stop_all(list(self.processes.values()), timeout_s=5.0)
             if executor is not None:

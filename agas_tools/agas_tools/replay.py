@@ -108,6 +108,8 @@ from agas_tools.bag_writer import (
     type_description_hash,
 )
 from agas_tools.dds_profile import with_fastdds_profile
+from agas_tools.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, report, RunFailure
+from agas_tools.errors import UsageError
 from agas_tools.processes import (
     acquire_domain_id,
     DomainLease,
@@ -140,9 +142,6 @@ MAX_ATTEMPTS = 3
 """Replays of a bag whose fix and heading the node took out of order (latest pairing)."""
 SLOW_ACK_S = 2.0
 """An acknowledgement slower than this, s, means the Fast DDS profile is not in effect."""
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
 
 FIX_CONTENT_FAULTS = (GuidanceStatus.FAULT_NO_FIX | GuidanceStatus.FAULT_INVALID_FIX
                       | GuidanceStatus.FAULT_FIX_JUMP | GuidanceStatus.FAULT_STAMP_ORDER)
@@ -170,19 +169,11 @@ HEADING_TYPE_NAMES = {'quaternion': 'geometry_msgs/msg/QuaternionStamped',
 HEADING_SOURCES_BY_TYPE = {name: source for source, name in HEADING_TYPE_NAMES.items()}
 
 
-class ReplayError(Exception):
-    """A user mistake or an unusable input (exit code 2); the message says which."""
-
-
-class ReplayFailure(Exception):
-    """The replay could not finish (the node died or stopped answering; exit code 1)."""
-
-
-class ForeignGraph(ReplayFailure):
+class ForeignGraph(RunFailure):
     """Another node (say, one left over from a killed run) answers on the replay's domain."""
 
 
-class PairingRace(ReplayFailure):
+class PairingRace(RunFailure):
     """The node decided a fix before it took the heading sent ahead of it (latest pairing)."""
 
 
@@ -253,20 +244,20 @@ def _check_schema(topic: str, type_name: str, schema_text: str, encoding: str = 
     try:
         installed_text = message_definition(name)
     except MessageDefinitionError as exc:
-        raise ReplayError(f'{type_name} is not installed: {exc}') from None
+        raise UsageError(f'{type_name} is not installed: {exc}') from None
     installed_hash = type_description_hash(name)
     if recorded_hash and installed_hash and recorded_hash == installed_hash:
         return
     try:
         recorded = parse_definition(name, schema_text, encoding)
     except ValueError as exc:
-        raise ReplayError(f"{topic}: the bag's definition cannot be read ({exc})") from None
+        raise UsageError(f"{topic}: the bag's definition cannot be read ({exc})") from None
     difference = definition_difference(name, recorded, parse_definition(name, installed_text))
     if difference is None and recorded_hash and installed_hash:
         difference = f'type hash: recorded {recorded_hash}, installed {installed_hash}'
     if difference is not None:
-        raise ReplayError(f"{topic}: the bag's {name} differs from the installed one "
-                          f'({difference}); it cannot be replayed as recorded')
+        raise UsageError(f"{topic}: the bag's {name} differs from the installed one "
+                         f'({difference}); it cannot be replayed as recorded')
 
 
 def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None,
@@ -282,7 +273,7 @@ def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None
             :data:`HEADING_SOURCES_BY_TYPE` (None: see :func:`sensor_topics`).
 
     Raises:
-        ReplayError: if the file is unreadable, holds no fixes, or was recorded with
+        UsageError: if the file is unreadable, holds no fixes, or was recorded with
             other message definitions.
     """
     try:
@@ -290,7 +281,7 @@ def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None
         path = resolve_bag_file(path)
         info = summarize(path)
     except BagReadError as exc:
-        raise ReplayError(str(exc)) from None
+        raise UsageError(str(exc)) from None
     bag_topics = {t.name: t.type_name for t in info.topics}
     names = find_graph_topics(bag_topics, namespace)
     heading_source = sensor_topics(path, bag_topics, names, namespace, fix_topic,
@@ -327,8 +318,8 @@ def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None
             records.sort(key=lambda r: r.log_time_ns)
             note = f'{path} is incomplete ({raw.bag.error}); replaying what was read'
     except DAMAGE_ERRORS + (OSError,) as exc:
-        raise ReplayError(f'{path}: cannot read: {exc} (a damaged bag: agas bag recover '
-                          f'{path} OUT.mcap keeps what is intact)') from None
+        raise UsageError(f'{path}: cannot read: {exc} (a damaged bag: agas bag recover '
+                         f'{path} OUT.mcap keeps what is intact)') from None
     run = parse_run_metadata(info.metadata.get(RUN_METADATA_NAME, {}))
     return ReplayInput(path, graph_ns, names,
                        [r for r in records if r.relative != TOPIC_RISER_COMMAND],
@@ -347,7 +338,7 @@ def sensor_topics(path: Path, bag_topics: Mapping[str, str], names: dict[str, st
     without one is replayed without headings (the node reports "no heading").
 
     Raises:
-        ReplayError: a named topic missing or of the wrong type, no fix topic, or several
+        UsageError: a named topic missing or of the wrong type, no fix topic, or several
             candidates and none named.
     """
     def listed(topics: Sequence[str]) -> str:
@@ -356,24 +347,24 @@ def sensor_topics(path: Path, bag_topics: Mapping[str, str], names: dict[str, st
     fixes = sorted(t for t, ty in bag_topics.items() if ty == FIX_TYPE_NAME)
     if fix_topic is not None:
         if bag_topics.get(fix_topic) != FIX_TYPE_NAME:
-            raise ReplayError(f'--fix-topic {fix_topic}: not a {FIX_TYPE_NAME} topic of '
-                              f'{path} (its NavSatFix topics: {", ".join(fixes) or "none"})')
+            raise UsageError(f'--fix-topic {fix_topic}: not a {FIX_TYPE_NAME} topic of '
+                             f'{path} (its NavSatFix topics: {", ".join(fixes) or "none"})')
         names[TOPIC_FIX] = fix_topic
     elif TOPIC_FIX not in names:
         if not fixes:
             where = qualified(TOPIC_FIX, namespace or NAMESPACE)
-            raise ReplayError(f'{path}: no GPS fixes in the bag ({FIX_TYPE_NAME} on '
-                              f'{where} or */{TOPIC_FIX}, or any one NavSatFix topic)')
+            raise UsageError(f'{path}: no GPS fixes in the bag ({FIX_TYPE_NAME} on '
+                             f'{where} or */{TOPIC_FIX}, or any one NavSatFix topic)')
         if len(fixes) > 1:
-            raise ReplayError(f'{path} has several NavSatFix topics ({", ".join(fixes)}); '
-                              'choose one with --fix-topic')
+            raise UsageError(f'{path} has several NavSatFix topics ({", ".join(fixes)}); '
+                             'choose one with --fix-topic')
         names[TOPIC_FIX] = fixes[0]
     if heading_topic is not None:
         if bag_topics.get(heading_topic) not in HEADING_SOURCES_BY_TYPE:
             kinds = [t for t, ty in bag_topics.items() if ty in HEADING_SOURCES_BY_TYPE]
-            raise ReplayError(f'--heading-topic {heading_topic}: not a heading topic of '
-                              f'{path} (one of {", ".join(HEADING_SOURCES_BY_TYPE)}; the bag '
-                              f'has: {listed(sorted(kinds))})')
+            raise UsageError(f'--heading-topic {heading_topic}: not a heading topic of '
+                             f'{path} (one of {", ".join(HEADING_SOURCES_BY_TYPE)}; the bag '
+                             f'has: {listed(sorted(kinds))})')
         names[TOPIC_HEADING] = heading_topic
     elif TOPIC_HEADING not in names:
         mavros_hdg = HEADING_TYPE_NAMES['compass_hdg']
@@ -381,8 +372,8 @@ def sensor_topics(path: Path, bag_topics: Mapping[str, str], names: dict[str, st
                           if HEADING_SOURCES_BY_TYPE.get(ty) in ('quaternion', 'imu')
                           or (ty == mavros_hdg and t.endswith('compass_hdg')))
         if len(headings) > 1:
-            raise ReplayError(f'{path} has several heading topics ({listed(headings)}); '
-                              'choose one with --heading-topic')
+            raise UsageError(f'{path} has several heading topics ({listed(headings)}); '
+                             'choose one with --heading-topic')
         if headings:
             names[TOPIC_HEADING] = headings[0]
     if TOPIC_HEADING not in names:
@@ -398,7 +389,7 @@ def _record(relative: str, msg_type: Any, message: Message, schema: Any, channel
     """
     if channel.id not in checked:
         if schema is None:
-            raise ReplayError(f'{channel.topic}: the bag has no schema for this channel')
+            raise UsageError(f'{channel.topic}: the bag has no schema for this channel')
         recorded_hash = (dict(channel.metadata).get('topic_type_hash', '')
                          or (hashes or {}).get(channel.topic, ''))
         _check_schema(channel.topic, schema.name, schema.data.decode('utf-8', 'replace'),
@@ -407,8 +398,8 @@ def _record(relative: str, msg_type: Any, message: Message, schema: Any, channel
     try:
         decoded = deserialize_message(bytes(message.data), msg_type)
     except Exception as exc:  # rclpy raises plain exceptions for bad CDR
-        raise ReplayError(f'{channel.topic}: message at log time {message.log_time} does '
-                          f'not decode: {exc}') from None
+        raise UsageError(f'{channel.topic}: message at log time {message.log_time} does '
+                         f'not decode: {exc}') from None
     return BagRecord(relative, int(message.log_time), bytes(message.data), decoded)
 
 
@@ -417,13 +408,13 @@ def choose_pairing(requested: str, has_commands: bool, heading_source: str = 'qu
     """Resolve ``--pairing`` to 'stamp' or 'latest'; return it with the reason.
 
     Raises:
-        ReplayError: for ``stamp`` with Float64 headings (they carry no stamp).
+        UsageError: for ``stamp`` with Float64 headings (they carry no stamp).
     """
     unstamped = heading_source == 'compass_hdg'
     if requested == 'stamp':
         if unstamped:
-            raise ReplayError('--pairing stamp: the std_msgs/Float64 headings of the bag carry '
-                              'no stamp to pair a fix with; use --pairing latest')
+            raise UsageError('--pairing stamp: the std_msgs/Float64 headings of the bag carry '
+                             'no stamp to pair a fix with; use --pairing latest')
         return 'stamp', 'as asked (--pairing stamp)'
     if requested == 'latest':
         return 'latest', 'as asked (--pairing latest)'
@@ -444,7 +435,7 @@ def guidance_config_file() -> Path:
     """Find the guidance node's default parameter file (installed share, else source tree).
 
     Raises:
-        ReplayError: if neither exists.
+        UsageError: if neither exists.
     """
     try:
         from ament_index_python.packages import get_package_share_directory
@@ -456,8 +447,8 @@ def guidance_config_file() -> Path:
     source = Path(__file__).resolve().parents[2] / GUIDANCE_PACKAGE / GUIDANCE_CONFIG
     if source.is_file():
         return source
-    raise ReplayError(f'cannot find {GUIDANCE_PACKAGE}/{GUIDANCE_CONFIG}: source '
-                      'scripts/env.sh (or run bash scripts/setup.sh)')
+    raise UsageError(f'cannot find {GUIDANCE_PACKAGE}/{GUIDANCE_CONFIG}: source '
+                     'scripts/env.sh (or run bash scripts/setup.sh)')
 
 
 def guidance_defaults(config_file: Path) -> dict[str, Any]:
@@ -466,7 +457,7 @@ def guidance_defaults(config_file: Path) -> dict[str, Any]:
         data = yaml.safe_load(config_file.read_text(encoding='utf-8')) or {}
         return dict(next(iter(data.values()))['ros__parameters'])
     except (OSError, yaml.YAMLError, StopIteration, KeyError, TypeError, AttributeError):
-        raise ReplayError(f'{config_file}: not a ROS parameter file') from None
+        raise UsageError(f'{config_file}: not a ROS parameter file') from None
 
 
 _PARAM_RE = re.compile(r'^([A-Za-z_][A-Za-z0-9_.]*):?=(.*)$')
@@ -476,11 +467,11 @@ def parse_parameter(text: str) -> tuple[str, Any]:
     """Parse ``NAME:=VALUE`` (or ``NAME=VALUE``); the value is read as YAML, as ROS does.
 
     Raises:
-        ReplayError: if the text is not of that form.
+        UsageError: if the text is not of that form.
     """
     match = _PARAM_RE.match(text.strip())
     if match is None:
-        raise ReplayError(f'--param {text!r}: expected NAME:=VALUE, e.g. enforce_budget:=true')
+        raise UsageError(f'--param {text!r}: expected NAME:=VALUE, e.g. enforce_budget:=true')
     name, value_text = match.groups()
     try:
         value = yaml.safe_load(value_text) if value_text.strip() else ''
@@ -512,13 +503,13 @@ def guidance_parameters(pairing: str, defaults: Mapping[str, Any], run: Mapping[
     heading form (``heading_source``, on the graph's heading topic), then ``overrides``.
 
     Raises:
-        ReplayError: if an override names a parameter the node does not have.
+        UsageError: if an override names a parameter the node does not have.
     """
     known = set(defaults) | {'use_sim_time'}
     unknown = sorted(set(overrides) - known)
     if unknown:
-        raise ReplayError(f'unknown guidance parameter(s) {unknown}; the node has: '
-                          f'{", ".join(sorted(known))}')
+        raise UsageError(f'unknown guidance parameter(s) {unknown}; the node has: '
+                         f'{", ".join(sorted(known))}')
     params: dict[str, Any] = {}
     recorded = run.get('guidance_parameters')
     if isinstance(recorded, Mapping):
@@ -813,10 +804,10 @@ class Replayer:
         if data.note:
             self.say(f'note: {data.note}')
         if opts.check and not data.has_commands:
-            raise ReplayError(f'--check: {opts.bag} holds no recorded riser commands '
-                              f'({qualified(TOPIC_RISER_COMMAND, data.namespace)}), so '
-                              'there is nothing to compare against; replay it without '
-                              '--check to see what guidance would have commanded')
+            raise UsageError(f'--check: {opts.bag} holds no recorded riser commands '
+                             f'({qualified(TOPIC_RISER_COMMAND, data.namespace)}), so '
+                             'there is nothing to compare against; replay it without '
+                             '--check to see what guidance would have commanded')
         self.pairing, reason = choose_pairing(opts.pairing, data.has_commands,
                                               data.heading_source)
         plan_msg = None
@@ -825,21 +816,21 @@ class Replayer:
             try:
                 record = read_plan_file(opts.plan_file)
             except OSError as exc:
-                raise ReplayError(f'--plan {opts.plan_file}: cannot read: '
-                                  f'{exc.strerror}') from None
+                raise UsageError(f'--plan {opts.plan_file}: cannot read: '
+                                 f'{exc.strerror}') from None
             except UnicodeDecodeError:
-                raise ReplayError(f'--plan {opts.plan_file}: not a plan file (JSON or YAML '
-                                  'text, as the planner node writes)') from None
+                raise UsageError(f'--plan {opts.plan_file}: not a plan file (JSON or YAML '
+                                 'text, as the planner node writes)') from None
             except ValueError as exc:
-                raise ReplayError(f'--plan: {exc}') from None
+                raise UsageError(f'--plan: {exc}') from None
             first_ns = data.sensors[0].log_time_ns if data.sensors else 0
             plan_msg = record.to_msg(stamp=ns_to_stamp(max(0, first_ns)))
             if data.of(TOPIC_PLAN):
                 self.say(f"note: using the plan of {opts.plan_file}, not the bag's")
         elif not data.of(TOPIC_PLAN):
-            raise ReplayError(f'{opts.bag} holds no plan '
-                              f'({qualified(TOPIC_PLAN, data.namespace)}); give one with '
-                              '--plan FILE (a plan JSON/YAML as the planner node writes)')
+            raise UsageError(f'{opts.bag} holds no plan '
+                             f'({qualified(TOPIC_PLAN, data.namespace)}); give one with '
+                             '--plan FILE (a plan JSON/YAML as the planner node writes)')
         params = guidance_parameters(self.pairing, guidance_defaults(guidance_config_file()),
                                      data.run, opts.parameters, data.heading_source)
         result.pairing, result.pairing_reason, result.parameters = self.pairing, reason, params
@@ -884,20 +875,20 @@ class Replayer:
         tail = self.guidance.log_tail(8)
         if code == EXIT_CONFIG_ERROR:
             last = tail.splitlines()[-1] if tail else 'refused to start'
-            raise ReplayError(f'the guidance node refused its parameters: {last}')
+            raise UsageError(f'the guidance node refused its parameters: {last}')
         indented = '\n'.join('    ' + line for line in tail.splitlines()) or '    (none)'
-        raise ReplayFailure(f'the guidance node (pid {self.guidance.pid}) exited with code '
-                            f'{code}; last log lines:\n{indented}')
+        raise RunFailure(f'the guidance node (pid {self.guidance.pid}) exited with code '
+                         f'{code}; last log lines:\n{indented}')
 
     def _wait(self, condition: Callable[[], bool], what: str) -> None:
-        """Spin until condition() holds; ReplayFailure if the node dies or on timeout."""
+        """Spin until condition() holds; RunFailure if the node dies or on timeout."""
         assert self.executor is not None
         deadline = time.monotonic() + self.options.timeout_s
         while not condition():
             self._check_guidance()
             if time.monotonic() > deadline:
-                raise ReplayFailure(f'timed out after {self.options.timeout_s:g} s waiting '
-                                    f'for {what}')
+                raise RunFailure(f'timed out after {self.options.timeout_s:g} s waiting '
+                                 f'for {what}')
             self.stop.spin_once(self.executor, 0.05)
 
     # -------------------------------------------------------------- output bag
@@ -913,9 +904,9 @@ class Replayer:
         try:
             self.writer = BagWriter(opts.out, run=metadata, overwrite=opts.overwrite)
         except FileExistsError:
-            raise ReplayError(f'{opts.out} exists (use --force to overwrite it)') from None
+            raise UsageError(f'{opts.out} exists (use --force to overwrite it)') from None
         except OSError as exc:
-            raise ReplayError(f'cannot write {opts.out}: {exc.strerror}') from None
+            raise UsageError(f'cannot write {opts.out}: {exc.strerror}') from None
         topics = ((TOPIC_CLOCK, 'rosgraph_msgs/msg/Clock', QOS_CLOCK),
                   (TOPIC_PLAN, 'agas_msgs/msg/PlannedTrajectory', QOS_PLAN),
                   (TOPIC_FIX, 'sensor_msgs/msg/NavSatFix', QOS_LOCKSTEP),
@@ -1017,8 +1008,8 @@ class Replayer:
             start_s = time.monotonic()
             if not self.node.pubs[relative].wait_for_all_acked(timeout):
                 self._check_guidance()
-                raise ReplayFailure(f'the guidance node did not acknowledge {relative} '
-                                    f'within {self.options.timeout_s:g} s')
+                raise RunFailure(f'the guidance node did not acknowledge {relative} '
+                                 f'within {self.options.timeout_s:g} s')
             if time.monotonic() - start_s > SLOW_ACK_S and not self._slow_ack_noted:
                 self._slow_ack_noted = True
                 self.say('note: DDS acknowledgements take seconds in this process (the '
@@ -1165,7 +1156,7 @@ class Replayer:
         try:
             lease = acquire_domain_id()
         except RuntimeError as exc:
-            raise ReplayFailure(str(exc)) from None
+            raise RunFailure(str(exc)) from None
         self.lease = lease
         env = with_fastdds_profile(isolated_ros_env(lease.domain_id), work, 'replay',
                                    prompt_acknowledgements=True)
@@ -1190,7 +1181,7 @@ class Replayer:
                 self._replay(data, plan_msg, n_fixes, result)
                 result.replay_wall_s = time.monotonic() - replay_t0_s
                 result.ok = True
-            except ReplayFailure as failure:
+            except RunFailure as failure:
                 result.message = str(failure)
                 race = isinstance(failure, PairingRace)
                 foreign = isinstance(failure, ForeignGraph)
@@ -1321,20 +1312,19 @@ def _attempts(options: ReplayOptions, out: IO[str] | None, err: IO[str], stop: S
                                 out, attempt, stop)
             try:
                 return None, replayer, replayer.run()
-            except ReplayError as exc:
-                print(f'agas replay: {exc}', file=err, flush=True)
+            except UsageError as exc:
+                report('replay', exc, err)
                 return EXIT_USAGE, replayer, None
             except (ForeignGraph, PairingRace) as exc:
                 if isinstance(exc, ForeignGraph) and replayer.lease is not None:
                     occupied.append(replayer.lease)
                 if attempt == MAX_ATTEMPTS:
-                    print(f'agas replay: {exc}, in each of {MAX_ATTEMPTS} attempts', file=err,
-                          flush=True)
+                    report('replay', f'{exc}, in each of {MAX_ATTEMPTS} attempts', err)
                     return EXIT_FAILED, replayer, None
                 replayer.say(f'note: {exc}; replaying again from the start with a fresh node '
                              f'(attempt {attempt + 1} of {MAX_ATTEMPTS})')
-            except ReplayFailure as exc:
-                print(f'agas replay: {exc}', file=err, flush=True)
+            except RunFailure as exc:
+                report('replay', exc, err)
                 return EXIT_FAILED, replayer, None
         raise AssertionError('unreachable')
     finally:

@@ -59,6 +59,7 @@ from agas_msgs.node_support import stamp_to_ns, StopSignals
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
 from agas_tools.dds_profile import with_fastdds_profile
+from agas_tools.errors import EXIT_FAILED, EXIT_OK, report, RunFailure
 from agas_tools.processes import (
     acquire_domain_id,
     describe_exit,
@@ -85,9 +86,6 @@ STARTUP_TIMEOUT_S = 60.0
 stall timeout: a loaded machine may take many seconds to start six Python processes."""
 RECORDER_CLOSE_TIMEOUT_S = 15.0
 """Wall time the recorder gets after touchdown to write its last messages and close."""
-
-EXIT_OK = 0
-EXIT_FAILED = 1
 
 
 @dataclass(frozen=True)
@@ -187,10 +185,6 @@ class SitlResult:
         data = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                 for k, v in asdict(self).items()}
         return json.dumps(data, indent=1) + '\n'
-
-
-class SitlFailure(Exception):
-    """The run cannot go on; the message says why (node, exit code, log tail)."""
 
 
 # --------------------------------------------------------------------------- run directory
@@ -458,23 +452,23 @@ class SitlSupervisor:
         return proc
 
     def _check_processes(self) -> None:
-        """Raise SitlFailure if any process has exited."""
+        """Raise RunFailure if any process has exited."""
         for proc in self.processes:
             code = proc.poll()
             if code is not None:
                 tail = proc.log_tail(12)
                 indented = '\n'.join('    ' + line for line in tail.splitlines()) or '    (none)'
-                raise SitlFailure(f'node {proc.name} (pid {proc.pid}) died: '
-                                  f'{describe_exit(code)}; last log lines:\n{indented}')
+                raise RunFailure(f'node {proc.name} (pid {proc.pid}) died: '
+                                 f'{describe_exit(code)}; last log lines:\n{indented}')
 
     def _wait(self, condition: Callable[[], bool], executor: SingleThreadedExecutor,
               timeout_s: float, what: str) -> None:
-        """Spin until condition() holds; SitlFailure if a process dies or on timeout."""
+        """Spin until condition() holds; RunFailure if a process dies or on timeout."""
         deadline = time.monotonic() + timeout_s
         while not condition():
             self._check_processes()
             if time.monotonic() > deadline:
-                raise SitlFailure(f'timed out after {timeout_s:g} s waiting for {what}')
+                raise RunFailure(f'timed out after {timeout_s:g} s waiting for {what}')
             self.stop.spin_once(executor, 0.05)
 
     # -------------------------------------------------------------- the run
@@ -519,9 +513,9 @@ class SitlSupervisor:
                 executor.add_node(node)
                 self._fly(run, env, node, executor, result)
                 result.ok = True
-            except SitlFailure as failure:
+            except RunFailure as failure:
                 result.message = str(failure)
-                print(f'agas sitl: {failure}', file=self.err, flush=True)
+                report('sitl', failure, self.err)
             finally:
                 result.exit_codes = self._stop_everything()
                 if executor is not None:
@@ -595,10 +589,10 @@ class SitlSupervisor:
             now_s = time.monotonic()
             if node.truth is None:
                 if now_s - plant_started_s > startup_s:
-                    raise SitlFailure(f'stalled: no truth from {PLANT.name} '
-                                      f'{startup_s:g} s after its start')
+                    raise RunFailure(f'stalled: no truth from {PLANT.name} '
+                                     f'{startup_s:g} s after its start')
             elif now_s - node.last_step_wall_s > opts.timeout_s:
-                raise SitlFailure(self._stall_message(node))
+                raise RunFailure(self._stall_message(node))
             if now_s >= next_progress_s:
                 next_progress_s = now_s + opts.progress_period_s
                 self._progress(node)

@@ -100,7 +100,7 @@ def test_the_agas_command_reports_a_missing_bag_without_traceback(tmp_path):
                            str(tmp_path / 'nope.mcap')], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 2
-    assert done.stderr.strip() == f'agas bag info: {tmp_path / "nope.mcap"}: no such file'
+    assert done.stderr.strip() == f'agas bag info: error: {tmp_path / "nope.mcap"}: no such file'
 
 
 def test_plot_writes_every_figure_of_a_full_drop(recorded_drop, tmp_path, capsys):

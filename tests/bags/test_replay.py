@@ -454,7 +454,7 @@ def test_a_parameter_override_changes_what_guidance_commands(sitl_drop, tmp_path
 def test_a_parameter_the_node_refuses_is_a_one_line_usage_error(sitl_drop):
     code, stdout, stderr = replay(sitl_drop.bag, '-p', 'component_threshold:=2.0')
     assert code == 2
-    assert stderr.startswith('agas replay: the guidance node refused its parameters: ')
+    assert stderr.startswith('agas replay: error: the guidance node refused its parameters: ')
     assert 'component_threshold' in stderr and 'Traceback' not in stderr + stdout
 
 

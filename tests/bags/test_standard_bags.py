@@ -18,7 +18,8 @@ from typing import Callable
 from agas_tools import cli
 from agas_tools.bag_reader import definition_difference, parse_definition, resolve_bag_file
 from agas_tools.bag_writer import message_definition, type_description_hash
-from agas_tools.replay import _check_schema, ReplayError
+from agas_tools.errors import UsageError
+from agas_tools.replay import _check_schema
 from mcap.reader import make_reader
 from mcap.writer import Writer as McapWriter
 import pytest
@@ -140,7 +141,7 @@ def test_a_truly_different_definition_is_refused_naming_the_first_differing_fiel
     """Another type under the same name is refused; the message names the field."""
     text = message_definition(NAVSATFIX)
     assert old in text
-    with pytest.raises(ReplayError, match=re.escape(field)) as info:
+    with pytest.raises(UsageError, match=re.escape(field)) as info:
         _check_schema('/gnss/fix', NAVSATFIX, text.replace(old, new, 1))
     assert '\n' not in str(info.value)
 
@@ -161,7 +162,7 @@ def test_a_ros2idl_schema_is_compared_by_its_fields() -> None:
     name = 'std_msgs/msg/Float64'
     text = '=' * 80 + f'\nIDL: {name}\n' + FLOAT64_IDL % 'double'
     _check_schema('/mavros/global_position/compass_hdg', name, text, 'ros2idl')
-    with pytest.raises(ReplayError, match="field data: recorded 'float32 data'"):
+    with pytest.raises(UsageError, match="field data: recorded 'float32 data'"):
         _check_schema('/mavros/global_position/compass_hdg', name,
                       text.replace('double', 'float'), 'ros2idl')
 
@@ -171,7 +172,7 @@ def test_a_recorded_type_hash_decides_where_there_is_one() -> None:
     installed = type_description_hash(NAVSATFIX)
     assert installed.startswith('RIHS01_')
     _check_schema('/gnss/fix', NAVSATFIX, rosbags_text(NAVSATFIX), recorded_hash=installed)
-    with pytest.raises(ReplayError, match='type hash: recorded RIHS01_00'):
+    with pytest.raises(UsageError, match='type hash: recorded RIHS01_00'):
         _check_schema('/gnss/fix', NAVSATFIX, message_definition(NAVSATFIX),
                       recorded_hash='RIHS01_' + '0' * 64)
 

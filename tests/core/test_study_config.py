@@ -160,7 +160,7 @@ def test_defaults_change_no_documented_number(tmp_path: Path) -> None:
     """`agas drop --seed 5`, also with the full default config as a file: -13.77 E +31.53 N."""
     path = write(tmp_path / 'defaults.yaml', StudyConfig().to_dict())
     for extra in ([], ['--config', str(path)]):
-        out = tmp_path / 'drop.json'
+        out = tmp_path / f'drop{len(extra)}.json'
         assert agas(['drop', '--seed', '5', '--json', str(out), *extra]) == 0
         result = json.loads(out.read_text())
         assert round(result['landing_east_m'], 2) == -13.77

@@ -16,8 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-import sys
 from typing import Any, TYPE_CHECKING
+
+from agas_tools.commands.common import add_force_option, check_output
+from agas_tools.errors import RunFailure, UsageError
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from agas_tools.bag_reader import BagSummary, DropOutcome, RecordStream
@@ -41,7 +43,7 @@ def register(subparsers: Any) -> None:
         'recover', help='rebuild a complete bag from a file whose recorder was killed')
     recover.add_argument('input', type=Path, help='the damaged .mcap')
     recover.add_argument('output', type=Path, help='the complete .mcap to write')
-    recover.add_argument('--force', action='store_true', help='overwrite OUTPUT if it exists')
+    add_force_option(recover, 'OUTPUT')
     recover.set_defaults(func=run_recover)
     parser.set_defaults(func=lambda args: _usage(parser))
 
@@ -126,8 +128,7 @@ def run_info(args: argparse.Namespace) -> int:
         summary = summarize(args.file)
         outcome = drop_outcome(load_drop(args.file, info=summary))
     except BagReadError as exc:
-        print(f'agas bag info: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     print('\n'.join(format_summary(summary) + format_outcome(outcome)))
     return 0
 
@@ -192,25 +193,18 @@ def run_recover(args: argparse.Namespace) -> int:
     from agas_tools.bag_reader import BagReadError
 
     if args.input.resolve() == args.output.resolve():
-        print('agas bag recover: OUTPUT must differ from INPUT (the input is kept as is)',
-              file=sys.stderr)
-        return 2
+        raise UsageError('OUTPUT must differ from INPUT (the input is kept as is)')
     if not args.input.is_file():
-        print(f'agas bag recover: {args.input}: no such file', file=sys.stderr)
-        return 2
+        raise UsageError(f'{args.input}: no such file')
+    check_output(args.output, 'OUTPUT', force=args.force)
     try:
         writer, stream, orphans = recover(args.input, args.output, overwrite=args.force)
     except BagReadError as exc:
-        print(f'agas bag recover: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     except FileExistsError:
-        print(f'agas bag recover: {args.output} exists (use --force to overwrite it)',
-              file=sys.stderr)
-        return 2
+        raise UsageError(f'{args.output} exists (use --force to overwrite it)') from None
     except OSError as exc:
-        print(f'agas bag recover: cannot write {args.output}: {exc.strerror}',
-              file=sys.stderr)
-        return 2
+        raise UsageError(f'cannot write {args.output}: {exc.strerror}') from None
     bag = stream.bag
     if bag.complete:
         print(f'{args.input} was complete (its data section ends normally); copied it.')
@@ -231,7 +225,5 @@ def run_recover(args: argparse.Namespace) -> int:
         print(f'skipped {orphans} messages of channels whose definition was lost')
     print(f'wrote {args.output}')
     if writer.message_count == 0:
-        print(f'agas bag recover: no message of {args.input} could be recovered',
-              file=sys.stderr)
-        return 1
+        raise RunFailure(f'no message of {args.input} could be recovered')
     return 0

@@ -12,8 +12,10 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-import sys
 from typing import Any
+
+from agas_tools.commands.common import add_force_option, check_output
+from agas_tools.errors import UsageError
 
 
 def register(subparsers: Any) -> None:
@@ -44,13 +46,9 @@ def register(subparsers: Any) -> None:
                      help='write a canopy parameter file (needs --mass and --diameter)')
     fit.add_argument('--json', type=Path, default=None, metavar='FILE',
                      help='write the fit as JSON')
+    add_force_option(fit, '--out and --json')
     fit.set_defaults(func=run_fit)
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
-
-
-def _error(text: str) -> int:
-    print(f'agas canopy fit: error: {text}', file=sys.stderr)
-    return 2
 
 
 def run_fit(args: argparse.Namespace) -> int:
@@ -64,20 +62,22 @@ def run_fit(args: argparse.Namespace) -> int:
     import yaml
 
     if not args.bag.exists():
-        return _error(f'{args.bag}: no such file or directory')
+        raise UsageError(f'{args.bag}: no such file or directory')
     if not args.window > 0.0:
-        return _error(f'--window must be > 0 s, got {args.window}')
+        raise UsageError(f'--window must be > 0 s, got {args.window}')
     if (args.mass is None) != (args.diameter is None):
-        return _error('--mass and --diameter go together')
+        raise UsageError('--mass and --diameter go together')
     if args.out is not None and args.mass is None:
-        return _error('--out needs --mass and --diameter (a canopy file holds both)')
+        raise UsageError('--out needs --mass and --diameter (a canopy file holds both)')
+    check_output(args.out, '--out', force=args.force)
+    check_output(args.json, '--json', force=args.force)
     try:
         drop = load_drop(args.bag, fix_topic=args.fix_topic)
     except BagReadError as exc:
-        return _error(str(exc))
+        raise UsageError(str(exc)) from None
     fixes = drop.fixes
     if not len(fixes):
-        return _error(f'{args.bag}: no GPS fixes (no sensor_msgs/msg/NavSatFix topic)')
+        raise UsageError(f'{args.bag}: no GPS fixes (no sensor_msgs/msg/NavSatFix topic)')
     valid = fixes.valid
     topic = drop.topics.get('gps/fix', '?')
     t0 = float(fixes.stamp_s[valid][0]) if valid.any() else 0.0
@@ -87,7 +87,7 @@ def run_fit(args: argparse.Namespace) -> int:
         fit = fit_descent(fixes.stamp_s[valid] - t0, fixes.alt_m[valid],
                           FitParams(window_s=args.window, geoid_height_m=args.geoid_height))
     except FitError as exc:
-        return _error(f'{args.bag}: {exc}')
+        raise UsageError(f'{args.bag}: {exc}') from None
     ground_m = float(fixes.alt_m[valid][-1])
     print(f'descent: touchdown {fit.touchdown_s:.1f} s after the first fix')
     print(f'steady main-canopy part: {fit.start_s:.1f} to {fit.end_s:.1f} s '
@@ -107,7 +107,7 @@ def run_fit(args: argparse.Namespace) -> int:
                                           'suspended_mass_kg': args.mass, **lines},
                                          '--mass/--diameter')
         except CanopyFileError as exc:
-            return _error(str(exc))
+            raise UsageError(str(exc)) from None
         print(f'C_D0 = {canopy.drag_coefficient:.3f} for D0 {args.diameter:g} m and '
               f'{args.mass:g} kg')
         result['drag_coefficient'] = canopy.drag_coefficient
@@ -118,7 +118,7 @@ def run_fit(args: argparse.Namespace) -> int:
                 args.out.write_text(f'# fitted by agas canopy fit {args.bag}\n'
                                     + yaml.safe_dump(data, sort_keys=False))
             except OSError as exc:
-                return _error(f'cannot write {args.out}: {exc.strerror}')
+                raise UsageError(f'cannot write {args.out}: {exc.strerror}') from None
             print(f'wrote {args.out}')
     else:
         print('canopy file lines: ' + ', '.join(f'{k}: {v}' for k, v in lines.items()))
@@ -126,5 +126,5 @@ def run_fit(args: argparse.Namespace) -> int:
         try:
             args.json.write_text(json.dumps(result, indent=2, default=float))
         except OSError as exc:
-            return _error(f'cannot write {args.json}: {exc.strerror}')
+            raise UsageError(f'cannot write {args.json}: {exc.strerror}') from None
     return 0

@@ -131,3 +131,65 @@ class StageBars:
         """Close every bar drawn."""
         for bar in self._bars.values():
             bar.close()
+
+
+MAX_RUNS = 100_000
+"""Most drops a study flies in one call: the vectorized engine holds every drop's state at
+once (about 1 GB at this many), so a larger study would exhaust memory instead of
+finishing. Judgment; split a larger study into several seeds."""
+
+
+def check_runs(runs: int, option: str = '--runs') -> int:
+    """Return ``runs`` if it is in [1, MAX_RUNS]; else a UsageError saying the bound."""
+    from agas_tools.errors import UsageError
+
+    if not 1 <= runs <= MAX_RUNS:
+        raise UsageError(f'{option} must be in [1, {MAX_RUNS}], got {runs} (fly a larger '
+                         'study as several studies with different --seed)')
+    return runs
+
+
+def add_force_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--force``: the one flag, on every command that writes results, to overwrite."""
+    parser.add_argument('--force', action='store_true',
+                        help=f'overwrite {what} if it exists (without it: refuse, exit 2)')
+
+
+def check_output(path: Path | None, option: str, *, force: bool, directory: bool = False,
+                 create_parents: bool = False) -> None:
+    """Refuse an output path that cannot be written or would overwrite results.
+
+    Args:
+        path: the file (or, with ``directory``, the directory) to write; None: none.
+        option: the option that named it, for the message (e.g. ``--json``).
+        force: ``--force`` was given: existing results may be replaced.
+        directory: the output is a directory of results (montecarlo, sweep, compare,
+            plot), made if missing; it is refused if it holds files, without ``force``.
+        create_parents: the command makes missing parent directories of a file.
+
+    Raises:
+        UsageError: one line naming the option and the reason.
+    """
+    from agas_tools.errors import UsageError
+
+    if path is None:
+        return
+    ancestor = path.absolute().parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise UsageError(f'{option} {path}: {ancestor} is a file, not a directory')
+    if not (directory or create_parents) and not path.absolute().parent.is_dir():
+        raise UsageError(f'{option} {path}: directory {path.absolute().parent} does not '
+                         'exist')
+    if directory:
+        if path.exists() and not path.is_dir():
+            raise UsageError(f'{option} {path}: is a file, not a directory')
+        if path.is_dir() and any(path.iterdir()) and not force:
+            raise UsageError(f'{option} {path}: the directory holds files already (use '
+                             '--force to overwrite them)')
+        return
+    if path.is_dir():
+        raise UsageError(f'{option} {path}: is a directory, not a file')
+    if path.exists() and not force:
+        raise UsageError(f'{option} {path} exists (use --force to overwrite it)')

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
-
+from agas_tools.commands.common import add_force_option, check_output, check_runs
 from agas_tools.commands.common import scenario_config, StageBars
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,12 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--config', type=Path, metavar='JSON',
                         help='scenario distributions to override (as agas montecarlo)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    add_force_option(parser, 'the results in --out')
     parser.set_defaults(func=run)
-
-
-def _error(text: str) -> int:
-    print(f'agas compare: {text}', file=sys.stderr)
-    return 2
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,11 +44,11 @@ def run(args: argparse.Namespace) -> int:
 
     laws = [name.strip() for name in args.laws.split(',') if name.strip()]
     if not laws:
-        return _error('--laws needs at least one law name')
+        raise UsageError('--laws needs at least one law name')
     if len(set(laws)) != len(laws):
-        return _error(f'--laws names a law twice: {args.laws}')
-    if args.runs < 1:
-        return _error('--runs must be >= 1')
+        raise UsageError(f'--laws names a law twice: {args.laws}')
+    check_runs(args.runs)
+    check_output(args.out, '--out', force=args.force, directory=True)
     values: dict[str, dict[str, str]] = {law: {} for law in laws}
     try:
         for text in args.law_param:
@@ -65,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
             get_law(law).make_params(values[law], GuidanceParams())
         config = scenario_config(args)
     except ValueError as exc:
-        return _error(str(exc))
+        raise UsageError(str(exc)) from None
 
     from agas_tools.compare import format_table, run_comparison, write_outputs
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-import sys
 import textwrap
+
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,8 +36,7 @@ def run_show(args: argparse.Namespace) -> int:
     try:
         study = load_config(args.config) if args.config else StudyConfig()
     except ConfigError as error:
-        print(f'agas config: {error}', file=sys.stderr)
-        return 2
+        raise UsageError(str(error)) from None
     if args.json:
         print(json.dumps(study.to_dict(), indent=2))
         return 0

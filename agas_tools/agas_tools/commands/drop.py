@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-import sys
 import time
 
-from agas_tools.commands.common import add_study_options, study_from_args
+from agas_tools.commands.common import add_force_option, add_study_options, check_output
+from agas_tools.commands.common import study_from_args
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,6 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     '`agas montecarlo --seed S` is `agas drop --seed <seed in its CSV row>`.')
     parser.add_argument('--seed', type=int, required=True, help='drop seed (integer >= 0)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='also write the result here')
+    add_force_option(parser, '--json')
     add_study_options(parser)
     parser.set_defaults(func=run)
 
@@ -54,17 +56,20 @@ def drop_result(seed: int, args: argparse.Namespace) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``agas drop``."""
+    check_output(args.json, '--json', force=args.force, create_parents=True)
     try:
         out = drop_result(args.seed, args)
     except ValueError as exc:
-        print(f'agas drop: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     print(f'drop seed {out["seed"]} ({out["controller"]} guidance): landed '
           f'{out["landing_east_m"]:+.2f} m east, {out["landing_north_m"]:+.2f} m north of the '
           f'target; miss {out["miss_m"]:.2f} m; {out["inputs_used"]} inputs; flight '
           f'{out["flight_time_s"]:.1f} s')
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=2) + '\n')
+        try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(out, indent=2) + '\n')
+        except OSError as exc:
+            raise UsageError(f'--json: cannot write {args.json}: {exc.strerror}') from None
         print(f'wrote {args.json}')
     return 0

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
 
 from agas_tools.commands.common import add_law_options
 
@@ -86,13 +85,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check everything, then fly until Ctrl-C / SIGTERM."""
-    from agas_tools.fly import build_profile, EXIT_CONFIG_ERROR, FlyError, FlySupervisor
+    from agas_tools.fly import build_profile, FlySupervisor
 
-    try:
-        profile = build_profile(args)
-    except FlyError as error:
-        print(f'agas fly: error: {error}', file=sys.stderr)
-        return EXIT_CONFIG_ERROR
+    profile = build_profile(args)  # a UsageError (exit 2) names what is unusable
     supervisor = FlySupervisor(profile)
     with supervisor.stop:
         return supervisor.run()

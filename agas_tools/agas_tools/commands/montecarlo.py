@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
-
-from agas_tools.commands.common import add_study_options, StageBars, study_from_args
+from agas_tools.commands.common import add_force_option, add_study_options, check_output
+from agas_tools.commands.common import check_runs, StageBars, study_from_args
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--out', type=Path, required=True, metavar='DIR',
                         help='output directory')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    add_force_option(parser, 'the results in --out')
     add_study_options(parser)
     parser.set_defaults(func=run)
 
@@ -28,9 +29,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``agas montecarlo``."""
     from agas_tools.montecarlo import PAPER_RESULTS, run_study, write_outputs
 
-    if args.runs < 1:
-        print('agas montecarlo: --runs must be >= 1', file=sys.stderr)
-        return 2
+    check_runs(args.runs)
+    check_output(args.out, '--out', force=args.force, directory=True)
     progress = StageBars(not args.no_progress, width=12)
 
     try:
@@ -39,8 +39,7 @@ def run(args: argparse.Namespace) -> int:
                           law_params=config.law.law_params, config=config.scenario,
                           guidance=config.guidance, progress=progress, models=config.models)
     except ValueError as exc:
-        print(f'agas montecarlo: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     finally:
         progress.close()
     files = write_outputs(study, args.out)

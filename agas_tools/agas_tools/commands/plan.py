@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
+
+from agas_tools.commands.common import add_force_option, check_output
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         '(default: <sounding file name>@<release altitude>m)')
     parser.add_argument('--out', type=Path, required=True, metavar='PLAN.json',
                         help='plan file to write: JSON for .json, YAML otherwise')
+    add_force_option(parser, '--out')
     parser.set_defaults(func=run)
 
 
@@ -46,18 +49,16 @@ def run(args: argparse.Namespace) -> int:
     """Run ``agas plan``."""
     from agas_guidance.plan_messages import write_plan_file
     from agas_guidance.planner_node import plan_record, PlannerNodeConfig
-    from agas_msgs.node_support import ConfigError, EXIT_CONFIG_ERROR
+    from agas_msgs.node_support import ConfigError
     import numpy as np
 
     def fail(text: str) -> int:
-        print(f'agas plan: error: {text}', file=sys.stderr)
-        return EXIT_CONFIG_ERROR
+        raise UsageError(text)
 
     defaults = PlannerNodeConfig.__dataclass_fields__
     if not 1.0 <= args.release_altitude <= 20000.0:
         return fail(f'--release-altitude must be in [1, 20000] m, got {args.release_altitude}')
-    if not args.out.resolve().parent.is_dir():
-        return fail(f'directory of --out {args.out} does not exist')
+    check_output(args.out, '--out', force=args.force)
     origin = args.origin or [defaults[name].default for name in (
         'origin_latitude_deg', 'origin_longitude_deg', 'origin_altitude_m')]
     ground_msl_m = (args.ground_msl if args.ground_msl is not None

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
 from typing import Any
+
+from agas_tools.commands.common import add_force_option, check_output
+from agas_tools.errors import UsageError
 
 
 def register(subparsers: Any) -> None:
@@ -26,6 +28,7 @@ def register(subparsers: Any) -> None:
                         help='directory for the PNGs (default: <FILE stem>_plots next to FILE)')
     parser.add_argument('--namespace', default=None,
                         help='graph namespace in the bag (default: found from the topics)')
+    add_force_option(parser, 'the figures in --out')
     parser.set_defaults(func=run)
 
 
@@ -38,18 +41,17 @@ def run(args: argparse.Namespace) -> int:
 
     out_dir = args.out or args.file.with_name(args.file.name.removesuffix('.mcap')
                                               + '_plots')
+    check_output(out_dir, '--out', force=args.force, directory=True)
     try:
         drop = load_drop(args.file, namespace=args.namespace, fix_topic=args.fix_topic)
     except BagReadError as exc:
-        print(f'agas plot: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     if drop.error:
         print(f'note: {args.file} is incomplete ({drop.error}); plotting what was read')
     try:
         written, skipped = write_plots(drop, out_dir)
     except OSError as exc:
-        print(f'agas plot: cannot write to {out_dir}: {exc.strerror}', file=sys.stderr)
-        return 2
+        raise UsageError(f'cannot write to {out_dir}: {exc.strerror}') from None
     for note in skipped:
         print(f'skipped {note}')
     for path in written:

@@ -9,11 +9,13 @@ a bag of sensor streams only) it prints what guidance would have commanded.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
-import sys
 from typing import Any
 
-from agas_tools.commands.common import add_law_options, law_from_args
+from agas_tools.commands.common import add_force_option, add_law_options, check_output
+from agas_tools.commands.common import law_from_args
+from agas_tools.errors import UsageError
 
 EPILOG = """\
 pairing of fix and heading:
@@ -78,51 +80,39 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--timeout', type=float, default=10.0, metavar='S', dest='timeout_s',
                         help='fail if the node does not answer a fix within S wall seconds '
                              '(default 10)')
-    parser.add_argument('--force', action='store_true', help='overwrite --out if it exists')
+    add_force_option(parser, 'the --out and --json files')
     add_law_options(parser)
     parser.set_defaults(func=run)
-
-
-def _error(text: str) -> int:
-    print(f'agas replay: {text}', file=sys.stderr)
-    return 2
 
 
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments and run the replay."""
     if not args.file.exists():
-        return _error(f'{args.file}: no such file')
+        raise UsageError(f'{args.file}: no such file')
     if args.file.is_dir():
         from agas_tools.bag_reader import BagReadError, resolve_bag_file
         try:
             resolve_bag_file(args.file)
         except BagReadError as exc:
-            return _error(str(exc))
+            raise UsageError(str(exc)) from None
     elif not args.file.is_file():
-        return _error(f'{args.file}: not a file or a bag directory')
+        raise UsageError(f'{args.file}: not a file or a bag directory')
     if args.plan_file is not None and not args.plan_file.is_file():
-        return _error(f'--plan {args.plan_file}: no such file')
-    if not args.timeout_s > 0.0:
-        return _error(f'--timeout must be > 0, got {args.timeout_s}')
-    if args.out is not None:
-        if args.out.resolve() == args.file.resolve():
-            return _error('--out must differ from FILE (the input is kept as is)')
-        if args.out.exists() and not args.force:
-            return _error(f'{args.out} exists (use --force to overwrite it)')
-    for path in (args.out, args.json_path):
-        if path is not None and not path.resolve().parent.is_dir():
-            return _error(f'directory of {path} does not exist')
+        raise UsageError(f'--plan {args.plan_file}: no such file')
+    if not 0.0 < args.timeout_s < math.inf:
+        raise UsageError(f'--timeout must be > 0 and finite, got {args.timeout_s}')
+    if args.out is not None and args.out.resolve() == args.file.resolve():
+        raise UsageError('--out must differ from FILE (the input is kept as is)')
+    check_output(args.out, '--out', force=args.force)
+    check_output(args.json_path, '--json', force=args.force)
 
-    from agas_tools.replay import parse_parameter, ReplayError, ReplayOptions, run_replay
+    from agas_tools.replay import parse_parameter, ReplayOptions, run_replay
 
-    try:
-        params = dict(parse_parameter(text) for text in args.params)
-    except ReplayError as exc:
-        return _error(str(exc))
+    params = dict(parse_parameter(text) for text in args.params)
     try:  # default: the law recorded in the bag (its agas_run guidance_parameters)
         law, law_values = law_from_args(args, default=None)
     except ValueError as exc:
-        return _error(str(exc))
+        raise UsageError(str(exc)) from None
     from agas_guidance.laws import format_law_params
     if law is not None:
         params['law'] = law

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
-import sys
 
-from agas_tools.commands.common import add_config_options, add_law_options, study_from_args
+from agas_tools.commands.common import add_config_options, add_force_option, add_law_options
+from agas_tools.commands.common import check_output, study_from_args
+from agas_tools.errors import UsageError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -20,8 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--seed', type=int, required=True, help='drop seed (>= 0)')
     parser.add_argument('--record', type=Path, metavar='FILE.mcap',
                         help='record every stream of the graph to this MCAP bag')
-    parser.add_argument('--overwrite', action='store_true',
-                        help='replace the --record file if it exists')
+    add_force_option(parser, 'the --record and --json files')
+    parser.add_argument('--overwrite', action='store_true', dest='force',
+                        help=argparse.SUPPRESS)  # the old name of --force
     parser.add_argument('--json', type=Path, metavar='FILE', dest='json_path',
                         help='write the result (landing point, miss, inputs, timing) as JSON')
     parser.add_argument('--rate', type=float, default=0.0, metavar='R',
@@ -59,38 +62,27 @@ def run(args: argparse.Namespace) -> int:
         seed = check_seed(args.seed)
         study = study_from_args(args)
     except ValueError as error:
-        print(f'agas sitl: {error}', file=sys.stderr)
-        return 2
-    if not args.rate >= 0.0:
-        print(f'agas sitl: --rate must be >= 0, got {args.rate}', file=sys.stderr)
-        return 2
-    if not args.timeout_s > 0.0:
-        print(f'agas sitl: --timeout must be > 0, got {args.timeout_s}', file=sys.stderr)
-        return 2
-    if args.record is not None and args.record.exists() and not args.overwrite:
-        print(f'agas sitl: {args.record} exists; remove it, choose another --record file or '
-              'pass --overwrite', file=sys.stderr)
-        return 2
+        raise UsageError(str(error)) from None
+    if not 0.0 <= args.rate < math.inf:
+        raise UsageError(f'--rate must be >= 0 and finite, got {args.rate}')
+    if not 0.0 < args.timeout_s < math.inf:
+        raise UsageError(f'--timeout must be > 0 and finite, got {args.timeout_s}')
+    check_output(args.record, '--record', force=args.force)
+    check_output(args.json_path, '--json', force=args.force)
     foxglove_port = None
     if args.foxglove or args.foxglove_port is not None:
         from agas_tools.foxglove_bridge import DEFAULT_PORT
         foxglove_port = DEFAULT_PORT if args.foxglove_port is None else args.foxglove_port
         if not 1 <= foxglove_port <= 65535:
-            print(f'agas sitl: --foxglove-port must be in [1, 65535], got {foxglove_port}')
-            return 2
-    for path in (args.record, args.json_path):
-        if path is not None and not path.resolve().parent.is_dir():
-            print(f'agas sitl: directory of {path} does not exist', file=sys.stderr)
-            return 2
+            raise UsageError(f'--foxglove-port must be in [1, 65535], got {foxglove_port}')
     from agas_guidance.batch import sensor_periods
     from agas_guidance.scenario import ScenarioConfig
     try:
         sensor_periods(ScenarioConfig(), args.gps_period_s, args.compass_period_s)
     except ValueError as error:
-        print(f'agas sitl: --gps-period / --compass-period: {error}')
-        return 2
+        raise UsageError(f'--gps-period / --compass-period: {error}') from None
     return run_sitl(SitlOptions(seed=seed, run_dir=args.run_dir, record=args.record,
-                                overwrite=args.overwrite, json_path=args.json_path,
+                                overwrite=args.force, json_path=args.json_path,
                                 rate=args.rate, timeout_s=args.timeout_s, config=study,
                                 foxglove_port=foxglove_port, gps_period_s=args.gps_period_s,
                                 compass_period_s=args.compass_period_s))

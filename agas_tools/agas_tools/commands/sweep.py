@@ -6,7 +6,9 @@ import argparse
 from pathlib import Path
 import sys
 
-from agas_tools.commands.common import add_config_options, study_from_args
+from agas_tools.commands.common import add_config_options, add_force_option, check_output
+from agas_tools.commands.common import check_runs, study_from_args
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--bootstrap-seed', type=int, default=None, metavar='S',
                         help='seed of the bootstrap resamples (default: --seed)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    add_force_option(parser, 'the results in --out')
     add_config_options(parser)
     parser.set_defaults(func=run)
 
@@ -44,16 +47,15 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_seed(args.seed)
-        if args.runs < 1:
-            raise ValueError('--runs must be >= 1')
+        check_runs(args.runs)
+        check_output(args.out, '--out', force=args.force, directory=True)
         if args.bootstrap < 100:
             raise ValueError('--bootstrap must be >= 100')
         base = study_from_args(args)
         varies = [Vary.parse(text) for text in args.vary]
         n_cells = len(grid(base, varies))
     except ValueError as exc:
-        print(f'agas sweep: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     keys = [v.key for v in varies]
     bar = None
     if not args.no_progress:
@@ -71,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
         cells = run_sweep(base, varies, args.runs, args.seed, n_boot=args.bootstrap,
                           bootstrap_seed=boot_seed, progress=progress)
     except ValueError as exc:
-        print(f'agas sweep: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()
