@@ -103,11 +103,12 @@ class GuidanceParams:
 
     """
 
-    top_radius_m: float = TOP_RADIUS_M
-    ground_radius_m: float = GROUND_RADIUS_M
-    deadband_m: float = DEADBAND_M
-    component_threshold: float = COMPONENT_THRESHOLD
-    budget_inputs: int = GAS_BUDGET_INPUTS
+    top_radius_m: float = field(default=TOP_RADIUS_M, metadata={'min': 0.0, 'max': 10000.0})
+    ground_radius_m: float = field(default=GROUND_RADIUS_M, metadata={'min': 0.0, 'max': 10000.0})
+    deadband_m: float = field(default=DEADBAND_M, metadata={'min': 0.0, 'max': 1000.0})
+    component_threshold: float = field(default=COMPONENT_THRESHOLD,
+                                       metadata={'min': 0.0, 'max': 1.0})
+    budget_inputs: int = field(default=GAS_BUDGET_INPUTS, metadata={'min': 0, 'max': 10000})
     enforce_budget: bool = False
 
     def __post_init__(self) -> None:

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field, fields
 import math
 from typing import Any, Mapping
 
+from agas_sim_plant.atmosphere import GROUND_MSL_MAX_M, GROUND_MSL_MIN_M
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.wind import forecast_from_actual, random_profiles, WindModelParams, WindProfile
 import numpy as np
@@ -55,20 +56,21 @@ class ScenarioConfig:
     """
 
     canopy: str = 'c9'
-    release_altitude_min_m: float = 900.0
-    release_altitude_max_m: float = 1500.0
-    release_offset_sd_m: float = 100.0
-    sa_on_probability: float = 0.5
-    forecast_age_max_h: float = 6.0
-    turn_rate_mean_deg_s: float = 1.8
-    turn_rate_sd_deg_s: float = 1.0
-    compass_bias_bound_deg: float = 2.0
+    release_altitude_min_m: float = field(default=900.0, metadata={'min': 1.0, 'max': 20000.0})
+    release_altitude_max_m: float = field(default=1500.0, metadata={'min': 1.0, 'max': 20000.0})
+    release_offset_sd_m: float = field(default=100.0, metadata={'min': 0.0, 'max': 5000.0})
+    sa_on_probability: float = field(default=0.5, metadata={'min': 0.0, 'max': 1.0})
+    forecast_age_max_h: float = field(default=6.0, metadata={'min': 0.0, 'max': 240.0})
+    turn_rate_mean_deg_s: float = field(default=1.8, metadata={'min': -90.0, 'max': 90.0})
+    turn_rate_sd_deg_s: float = field(default=1.0, metadata={'min': 0.0, 'max': 90.0})
+    compass_bias_bound_deg: float = field(default=2.0, metadata={'min': 0.0, 'max': 180.0})
     wind: WindModelParams = field(default_factory=WindModelParams)
-    wind_top_m: float = 2000.0
-    wind_step_m: float = 50.0
-    control_period_s: float = 1.0
-    dt_s: float = 0.05
-    ground_msl_m: float = 150.0
+    wind_top_m: float = field(default=2000.0, metadata={'min': 1.0, 'max': 40000.0})
+    wind_step_m: float = field(default=50.0, metadata={'min': 1.0, 'max': 1000.0})
+    control_period_s: float = field(default=1.0, metadata={'min': 0.01, 'max': 60.0})
+    dt_s: float = field(default=0.05, metadata={'min': 0.001, 'max': 1.0})
+    ground_msl_m: float = field(default=150.0,
+                                metadata={'min': GROUND_MSL_MIN_M, 'max': GROUND_MSL_MAX_M})
 
     def __post_init__(self) -> None:
         get_canopy(self.canopy)  # raises ValueError naming the valid sets

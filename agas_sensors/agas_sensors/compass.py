@@ -33,7 +33,7 @@ order of ``geometry_msgs/Quaternion``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Literal
 
@@ -58,7 +58,7 @@ class CompassParams:
     """
 
     bias_bound_deg: float = 2.0
-    dynamic_fraction: float = 0.02
+    dynamic_fraction: float = field(default=0.02, metadata={'min': 0.0, 'max': 1.0})
     dynamic_distribution: Literal['uniform', 'normal'] = 'uniform'
 
     def __post_init__(self) -> None:

@@ -102,7 +102,7 @@ times (0.1 s, 0.05 s) make both components practically white (phi = 4.5e-5, 2.1e
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import functools
 import math
 
@@ -144,8 +144,8 @@ class GpsSaOnParams:
 
     numerator: tuple[float, ...] = (1.0, -1.5302, 0.2608, 0.2566, 0.0192)
     denominator_printed: tuple[float, ...] = (1.0, -2.6500, 1.9582, 0.0337, -0.3420)
-    input_noise_sd_m: float = 3.6
-    model_sample_period_s: float = 1.0
+    input_noise_sd_m: float = field(default=3.6, metadata={'min': 0.0, 'max': 1000.0})
+    model_sample_period_s: float = field(default=1.0, metadata={'min': 0.01, 'max': 60.0})
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -179,11 +179,11 @@ class GpsSaOffParams:
             uniform noise has sd q / (2 sqrt 3).
     """
 
-    accuracy_sd_3d_m: float = 45.0 * FT_TO_M
-    accuracy_tau_s: float = 0.1
-    jitter_sd_3d_m: float = 8.0 * FT_TO_M
-    jitter_tau_s: float = 0.05
-    quantization_interval_m: float = 20.0
+    accuracy_sd_3d_m: float = field(default=45.0 * FT_TO_M, metadata={'min': 0.0, 'max': 1000.0})
+    accuracy_tau_s: float = field(default=0.1, metadata={'min': 0.001, 'max': 3600.0})
+    jitter_sd_3d_m: float = field(default=8.0 * FT_TO_M, metadata={'min': 0.0, 'max': 1000.0})
+    jitter_tau_s: float = field(default=0.05, metadata={'min': 0.001, 'max': 3600.0})
+    quantization_interval_m: float = field(default=20.0, metadata={'min': 0.0, 'max': 1000.0})
 
     def __post_init__(self) -> None:
         """Validate the parameters.

@@ -55,7 +55,7 @@ simulated glide ratio, not the force, matches the figure:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -111,10 +111,10 @@ class ActuatorParams:
 
     """
 
-    glide_increment: float = 0.5
-    tau_on_s: float = 3.3
-    tau_off_s: float = 1.0
-    two_riser_gain: float = 0.8
+    glide_increment: float = field(default=0.5, metadata={'min': 0.0, 'max': 5.0})
+    tau_on_s: float = field(default=3.3, metadata={'min': 0.0, 'max': 60.0})
+    tau_off_s: float = field(default=1.0, metadata={'min': 0.0, 'max': 60.0})
+    two_riser_gain: float = field(default=0.8, metadata={'min': 0.0, 'max': 2.0})
     budget_inputs: int = 25
     enforce_budget: bool = False
 

@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    'GROUND_MSL_MAX_M',
+    'GROUND_MSL_MIN_M',
     'MAX_ALTITUDE_MSL_M',
     'MIN_ALTITUDE_MSL_M',
     'air_density_kg_m3',
@@ -45,6 +47,11 @@ MIN_ALTITUDE_MSL_M: float = float(_CONST.h_min)
 
 #: Highest geometric height ambiance accepts [m above mean sea level].
 MAX_ALTITUDE_MSL_M: float = float(_CONST.h_max)
+
+#: Lowest and highest ground elevation a drop zone may have [m above mean sea level]:
+#: the shore of the Dead Sea (-430 m) and the top of Everest (8849 m), rounded out.
+GROUND_MSL_MIN_M: float = -500.0
+GROUND_MSL_MAX_M: float = 9000.0
 
 #: Geopotential grid spacing of the density table [m].
 _TABLE_STEP_M: float = 5.0

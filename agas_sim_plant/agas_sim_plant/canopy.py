@@ -53,7 +53,7 @@ level, more than the 1000 kg payload.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import os
 from pathlib import Path
@@ -97,11 +97,11 @@ class CanopyParams:
     """
 
     name: str
-    nominal_diameter_m: float
-    drag_coefficient: float
-    suspended_mass_kg: float
-    profile_diameter_ratio: float
-    apparent_mass_factor: float = 1.0
+    nominal_diameter_m: float = field(metadata={'min': 0.1, 'max': 100.0})
+    drag_coefficient: float = field(metadata={'min': 0.01, 'max': 5.0})
+    suspended_mass_kg: float = field(metadata={'min': 0.1, 'max': 100000.0})
+    profile_diameter_ratio: float = field(metadata={'min': 0.01, 'max': 2.0})
+    apparent_mass_factor: float = field(default=1.0, metadata={'min': 0.0, 'max': 10.0})
 
     def __post_init__(self) -> None:
         """
