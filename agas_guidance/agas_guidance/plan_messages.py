@@ -21,6 +21,17 @@ import numpy as np
 import yaml
 
 ORIGIN_FIELDS = ('origin_latitude_deg', 'origin_longitude_deg', 'origin_altitude_m')
+MAX_PLAN_FILE_BYTES = 32 * 1024 * 1024
+"""Largest plan file read, bytes: a plan of MAX_PLAN_POINTS points as JSON is about 20 MB."""
+MAX_PLAN_TEXT_CHARS = 200
+"""Longest plan_id or canopy label of a plan file, characters."""
+
+
+def _origin_number(name: str, value: Any) -> float:
+    """An origin field as a float; text and true/false are not numbers."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'{name} is not a number: {value!r:.40}')
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -59,7 +70,8 @@ class PlanRecord:
         present = [name in data for name in ORIGIN_FIELDS]
         if all(present):
             try:
-                origin = GeoOrigin(*(float(data[name]) for name in ORIGIN_FIELDS))
+                origin = GeoOrigin(*(_origin_number(name, data[name])
+                                     for name in ORIGIN_FIELDS))
             except (TypeError, ValueError) as error:
                 raise ValueError(f'plan origin: {error}') from None
         elif any(present) or default_origin is None:
@@ -69,16 +81,20 @@ class PlanRecord:
             origin = default_origin
         activation = data.get('main_activation_altitude_m')
         if activation is not None:
-            try:
-                activation = float(activation)
-            except (TypeError, ValueError):
-                raise ValueError('plan field main_activation_altitude_m is not a number') \
-                    from None
+            if isinstance(activation, bool) or not isinstance(activation, (int, float)):
+                raise ValueError('plan field main_activation_altitude_m is not a number')
+            activation = float(activation)
             if not 0.0 < activation < float(plan.release_altitude_m[0]):
                 raise ValueError(f'plan field main_activation_altitude_m ({activation!r}) is '
                                  'not between the ground and the release height')
-        return cls(plan=plan, origin=origin, canopy=str(data.get('canopy', '')),
-                   plan_id=str(data.get('plan_id', '')), main_activation_altitude_m=activation)
+        labels = {name: data.get(name, '') for name in ('canopy', 'plan_id')}
+        for name, label in labels.items():
+            if not isinstance(label, str) or len(label) > MAX_PLAN_TEXT_CHARS \
+                    or not label.isprintable():
+                raise ValueError(f'plan field {name} must be printable text of at most '
+                                 f'{MAX_PLAN_TEXT_CHARS} characters, got {label!r:.40}')
+        return cls(plan=plan, origin=origin, canopy=labels['canopy'],
+                   plan_id=labels['plan_id'], main_activation_altitude_m=activation)
 
     def to_msg(self, stamp: Time | None = None) -> PlannedTrajectory:
         """Convert to a ``PlannedTrajectory`` message (frame_id 'enu')."""
@@ -130,7 +146,15 @@ def read_plan_file(path: str | Path, default_origin: GeoOrigin | None = None) ->
         ValueError: naming the file and what is wrong, for a malformed file.
     """
     path = Path(path)
-    text = path.read_text(encoding='utf-8')
+    with path.open('rb') as stream:
+        raw = stream.read(MAX_PLAN_FILE_BYTES + 1)
+    if len(raw) > MAX_PLAN_FILE_BYTES:
+        raise ValueError(f'{path}: larger than {MAX_PLAN_FILE_BYTES} bytes; not a plan file')
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise ValueError(f'{path}: not a plan file (JSON or YAML text; byte {error.start} '
+                         'is not UTF-8)') from None
     try:
         data = json.loads(text) if path.suffix.lower() == '.json' else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as error:

@@ -62,6 +62,34 @@ PLAN_SCALAR_FIELDS = (
 PLAN_POINT_NAMES_2D = ('altitude_m', 't_s', 'east_m', 'north_m')
 """Per-point (N, M) attributes of :class:`Plan`."""
 
+RELEASE_ALTITUDE_RANGE_M = (1.0, 20000.0)
+"""Release heights above the target's ground a plan may have, m (judgment: 20 km is above
+any airdrop; the planner's atmosphere and wind tables reach higher)."""
+MAX_PLAN_POINTS = 200_000
+"""Most points a plan may have: 20 km at the planner's 1 m step is 20,001. Judgment."""
+MAX_PLAN_EXTENT_M = 500_000.0
+"""Largest east / north distance of a plan point from the ENU origin, m. Judgment: no
+canopy drifts 500 km."""
+MAX_PLAN_DURATION_S = 1.0e6
+"""Latest time of a plan point after release, s (11 days). Judgment."""
+PLAN_END_TOLERANCE_M = 1.0
+"""How far a plan's last point may lie from its own target, m: the planner places the
+trajectory so that it ends on the target (to rounding). Judgment."""
+
+
+def _number(name: str, value: Any) -> float:
+    """A JSON / YAML number as a float; ValueError naming the field for anything else.
+
+    Text (``'5.0'``) and ``true`` / ``false`` are refused: numpy would turn them into
+    numbers without a word.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f'plan field {name!r} is not a number: {value!r:.40}')
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond float64
+        raise ValueError(f'plan field {name!r} is out of range (OverflowError)') from None
+
 
 def _frozen_2d(name: str, value: ArrayLike) -> FloatArray:
     array = np.array(value, dtype=np.float64)
@@ -352,12 +380,19 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
     for name in PLAN_POINT_FIELDS:
         if name not in data:
             raise ValueError(f'plan field {name!r} is missing')
-        try:
-            array = np.array(data[name], dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f'plan field {name!r} is not a list of numbers') from error
-        if array.ndim != 1:
-            raise ValueError(f'plan field {name!r} must be a flat list, got shape {array.shape}')
+        values = data[name]
+        numeric_array = isinstance(values, np.ndarray) and values.dtype.kind in 'fiu'
+        if not (numeric_array or isinstance(values, (list, tuple))):
+            raise ValueError(f'plan field {name!r} is not a list of numbers')
+        if numeric_array and values.ndim != 1:
+            raise ValueError(f'plan field {name!r} must be a flat list, got shape '
+                             f'{values.shape}')
+        if len(values) > MAX_PLAN_POINTS:
+            raise ValueError(f'plan field {name!r} has {len(values)} points, more than '
+                             f'{MAX_PLAN_POINTS}')
+        array = (np.array(values, dtype=np.float64) if numeric_array else
+                 np.array([_number(f'{name}[{i}]', v) for i, v in enumerate(values)],
+                          dtype=np.float64))
         if array.size == 0:
             raise ValueError(f'plan field {name!r} is empty')
         if not np.isfinite(array).all():
@@ -373,10 +408,7 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
     for name in PLAN_SCALAR_FIELDS:
         if name not in data:
             raise ValueError(f'plan field {name!r} is missing')
-        try:
-            value = float(data[name])
-        except (TypeError, ValueError) as error:
-            raise ValueError(f'plan field {name!r} is not a number') from error
+        value = _number(name, data[name])
         if not math.isfinite(value):
             raise ValueError(f'plan field {name!r} is NaN or inf')
         scalars[name] = value
@@ -394,6 +426,23 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
         )
     if (np.diff(points['time_s']) < 0.0).any():
         raise ValueError('plan field time_s is decreasing')
+    low_m, high_m = RELEASE_ALTITUDE_RANGE_M
+    if not low_m <= scalars['release_altitude_m'] <= high_m:
+        raise ValueError(f'plan field release_altitude_m ({scalars["release_altitude_m"]!r}) '
+                         f'is outside [{low_m:g}, {high_m:g}] m')
+    if not (0.0 <= points['time_s'][0] and points['time_s'][-1] <= MAX_PLAN_DURATION_S):
+        raise ValueError(f'plan field time_s is outside [0, {MAX_PLAN_DURATION_S:g}] s')
+    for name in ('east_m', 'north_m', 'target_east_m', 'target_north_m', 'carp_east_m',
+                 'carp_north_m'):
+        value = points[name] if name in points else np.array([scalars[name]])
+        if not (np.abs(value) <= MAX_PLAN_EXTENT_M).all():
+            raise ValueError(f'plan field {name!r} lies more than {MAX_PLAN_EXTENT_M:g} m '
+                             'from the origin')
+    miss_m = math.hypot(points['east_m'][-1] - scalars['target_east_m'],
+                        points['north_m'][-1] - scalars['target_north_m'])
+    if not miss_m <= PLAN_END_TOLERANCE_M:
+        raise ValueError(f'the plan does not end at its target: its last point is '
+                         f'{miss_m:.1f} m from (target_east_m, target_north_m)')
     return Plan(
         altitude_m=altitude[None, :],
         t_s=points['time_s'][None, :],

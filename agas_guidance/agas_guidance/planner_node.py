@@ -22,13 +22,14 @@ from typing import Callable
 
 from agas_guidance.descent import Descent, load_descent_file
 from agas_guidance.plan_messages import PlanRecord, read_plan_file, write_plan_file
-from agas_guidance.planner import make_staged_plans
+from agas_guidance.planner import make_staged_plans, RELEASE_ALTITUDE_RANGE_M
 from agas_msgs.conventions import QOS_PLAN, TOPIC_PLAN
 from agas_msgs.dataclass_params import declare_dataclass
 from agas_msgs.msg import PlannedTrajectory
 from agas_msgs.node_support import ConfigError, declare, run_node
 from agas_sensors.geodesy import GeoOrigin
 from agas_sensors.origin_parameters import declare_origin, origin_from_parameters
+from agas_sim_plant.atmosphere import GROUND_MSL_MAX_M, GROUND_MSL_MIN_M
 from agas_sim_plant.canopy import CanopyParams, load_canopy
 from agas_sim_plant.wind import load_sounding, SoundingError
 from rclpy.node import Node
@@ -69,6 +70,13 @@ class PlannerNodeConfig:
         except ValueError as error:
             raise ConfigError(f'parameter canopy: {error}') from None
         _ = self.origin  # validates the origin
+        low_m, high_m = RELEASE_ALTITUDE_RANGE_M
+        if not low_m <= self.release_altitude_m <= high_m:
+            raise ConfigError(f'release_altitude_m must be in [{low_m:g}, {high_m:g}] m, got '
+                              f'{self.release_altitude_m!r}')
+        if not GROUND_MSL_MIN_M <= self.ground_msl_m <= GROUND_MSL_MAX_M:
+            raise ConfigError(f'ground_msl_m must be in [{GROUND_MSL_MIN_M:g}, '
+                              f'{GROUND_MSL_MAX_M:g}] m, got {self.ground_msl_m!r}')
 
     @property
     def origin(self) -> GeoOrigin:

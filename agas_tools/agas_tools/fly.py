@@ -47,6 +47,7 @@ from agas_msgs.msg import GuidanceStatus, RiserCommand
 from agas_msgs.node_support import StopSignals
 from agas_tools.errors import AgasError, EXIT_OK, EXIT_USAGE, RunFailure
 from agas_tools.errors import UsageError
+from agas_tools.node_params import check_override, parse_assignment
 from agas_tools.processes import describe_exit, ManagedProcess, stop_all
 import rclpy
 from rclpy.context import Context
@@ -110,21 +111,16 @@ def parse_overrides(texts: list[str]) -> dict[str, Any]:
         UsageError: for a malformed text, a parameter the guidance does not have, or one the
             profile sets itself.
     """
-    known = set(GuidanceNodeConfig.__dataclass_fields__)
+    fields = GuidanceNodeConfig.__dataclass_fields__
     overrides: dict[str, Any] = {}
     for text in texts:
-        name, sep, value = text.partition(':=')
-        if not sep or not name:
-            raise UsageError(f'-p {text!r}: expected NAME:=VALUE')
+        name, value = parse_assignment(text, '-p')
         if name in FIXED_PARAMETERS:
             raise UsageError(f'-p {name}: set by the hardware profile, not overridable')
-        if name not in known:
+        if name not in fields:
             raise UsageError(f'-p {name}: the guidance has no such parameter; it has: '
-                             f'{", ".join(sorted(known))}')
-        try:
-            overrides[name] = yaml.safe_load(value) if value else ''
-        except yaml.YAMLError:
-            overrides[name] = value
+                             f'{", ".join(sorted(fields))}')
+        overrides[name] = check_override(name, value, fields[name].default, '-p')
     return overrides
 
 

@@ -57,7 +57,6 @@ import json
 import math
 import os
 from pathlib import Path
-import re
 import shutil
 import signal
 import sys
@@ -110,6 +109,7 @@ from agas_tools.bag_writer import (
 from agas_tools.dds_profile import with_fastdds_profile
 from agas_tools.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, report, RunFailure
 from agas_tools.errors import UsageError
+from agas_tools.node_params import check_overrides, parse_assignment
 from agas_tools.processes import (
     acquire_domain_id,
     DomainLease,
@@ -460,24 +460,9 @@ def guidance_defaults(config_file: Path) -> dict[str, Any]:
         raise UsageError(f'{config_file}: not a ROS parameter file') from None
 
 
-_PARAM_RE = re.compile(r'^([A-Za-z_][A-Za-z0-9_.]*):?=(.*)$')
-
-
 def parse_parameter(text: str) -> tuple[str, Any]:
-    """Parse ``NAME:=VALUE`` (or ``NAME=VALUE``); the value is read as YAML, as ROS does.
-
-    Raises:
-        UsageError: if the text is not of that form.
-    """
-    match = _PARAM_RE.match(text.strip())
-    if match is None:
-        raise UsageError(f'--param {text!r}: expected NAME:=VALUE, e.g. enforce_budget:=true')
-    name, value_text = match.groups()
-    try:
-        value = yaml.safe_load(value_text) if value_text.strip() else ''
-    except yaml.YAMLError:
-        value = value_text
-    return name, value
+    """Parse a ``--param NAME:=VALUE`` (the grammar of :mod:`agas_tools.node_params`)."""
+    return parse_assignment(text, '--param')
 
 
 REPLAY_PARAMETERS = {
@@ -510,6 +495,7 @@ def guidance_parameters(pairing: str, defaults: Mapping[str, Any], run: Mapping[
     if unknown:
         raise UsageError(f'unknown guidance parameter(s) {unknown}; the node has: '
                          f'{", ".join(sorted(known))}')
+    overrides = check_overrides(overrides, {**defaults, 'use_sim_time': True}, '--param')
     params: dict[str, Any] = {}
     recorded = run.get('guidance_parameters')
     if isinstance(recorded, Mapping):
@@ -818,9 +804,6 @@ class Replayer:
             except OSError as exc:
                 raise UsageError(f'--plan {opts.plan_file}: cannot read: '
                                  f'{exc.strerror}') from None
-            except UnicodeDecodeError:
-                raise UsageError(f'--plan {opts.plan_file}: not a plan file (JSON or YAML '
-                                 'text, as the planner node writes)') from None
             except ValueError as exc:
                 raise UsageError(f'--plan: {exc}') from None
             first_ns = data.sensors[0].log_time_ns if data.sensors else 0

@@ -381,7 +381,7 @@ def test_an_ambiguous_or_wrong_sensor_topic_is_a_one_line_usage_error(tmp_path, 
                           (['--fix-topic', '/gps_a/fix', '--heading-topic', '/battery/voltage',
                             '--pairing', 'stamp'], 'carry no stamp'),
                           (['--fix-topic', '/gps_a/fix', '--plan', str(bag)],
-                           f'--plan {bag}: not a plan file (JSON or YAML text')):
+                           f'--plan: {bag}: not a plan file (JSON or YAML text')):
         code, stdout, stderr = replay_here(capsys, bag, *args)
         assert code == 2 and stdout == '', (args, stdout, stderr)
         assert stderr.startswith('agas replay: ') and message in stderr, (args, stderr)

@@ -48,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``agas plan``."""
     from agas_guidance.plan_messages import write_plan_file
+    from agas_guidance.planner import RELEASE_ALTITUDE_RANGE_M
     from agas_guidance.planner_node import plan_record, PlannerNodeConfig
     from agas_msgs.node_support import ConfigError
     import numpy as np
@@ -56,8 +57,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(text)
 
     defaults = PlannerNodeConfig.__dataclass_fields__
-    if not 1.0 <= args.release_altitude <= 20000.0:
-        return fail(f'--release-altitude must be in [1, 20000] m, got {args.release_altitude}')
+    low_m, high_m = RELEASE_ALTITUDE_RANGE_M
+    if not low_m <= args.release_altitude <= high_m:
+        return fail(f'--release-altitude must be in [{low_m:g}, {high_m:g}] m, got '
+                    f'{args.release_altitude}')
     check_output(args.out, '--out', force=args.force)
     origin = args.origin or [defaults[name].default for name in (
         'origin_latitude_deg', 'origin_longitude_deg', 'origin_altitude_m')]
@@ -73,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         record = plan_record(cfg)
     except ConfigError as error:
         return fail(str(error).replace('forecast_wind_file', '--sounding')
-                    .replace('parameter canopy', '--canopy').replace('descent_file', '--descent'))
+                    .replace('parameter canopy', '--canopy').replace('descent_file', '--descent')
+                    .replace('ground_msl_m', '--ground-msl'))
     try:
         write_plan_file(args.out, record)
     except OSError as error:
