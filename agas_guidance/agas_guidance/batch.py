@@ -35,6 +35,7 @@ from agas_guidance.scenario import DropScenario, ScenarioConfig
 from agas_sensors.emulation import CompassEmulator, GpsEmulator, heading_via_quaternion_deg
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.plant import Plant
+from agas_sim_plant.units import NS_PER_S
 from agas_sim_plant.wind import WindProfile
 import numpy as np
 from numpy.typing import NDArray
@@ -42,8 +43,6 @@ from numpy.typing import NDArray
 CONTROLLERS = ('paper', 'none')
 """The laws of the former ``controller`` argument (any law name is accepted now)."""
 
-NS_PER_S = 1_000_000_000
-"""Nanoseconds per second: the law's time is the fix stamp, integer ns as the graph's."""
 
 ProgressCallback = Callable[[int, int], None]
 

@@ -15,11 +15,9 @@ held at the top radius, below the ground at the ground radius.
 
 from __future__ import annotations
 
+from agas_sim_plant.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-FT_TO_M = 0.3048
-"""Exact international foot, m/ft."""
 
 TOP_RADIUS_M = 600.0 * FT_TO_M
 """Cone radius at the start of the trajectory: 600 ft = 182.88 m (paper, Fig. 6)."""

@@ -35,6 +35,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
+
 from .cone import cone_radius_m, FT_TO_M, GROUND_RADIUS_M, TOP_RADIUS_M
 from .planner import Plan
 
@@ -51,8 +53,6 @@ DEADBAND_M = 30.0 * FT_TO_M
 COMPONENT_THRESHOLD = 0.3
 """A normalized body-error component acts only if its magnitude exceeds 0.3 (eq. 2)."""
 
-GAS_BUDGET_INPUTS = 25
-"""Gas capacity of the prototype: 25 control inputs (paper, PMA section)."""
 
 
 class GuidanceMode(enum.IntEnum):

@@ -81,6 +81,11 @@ RISER_DIRECTIONS_BODY: NDArray[np.float64] = np.array(
 RISER_DIRECTIONS_BODY.setflags(write=False)
 
 
+GAS_BUDGET_INPUTS = 25
+"""Gas capacity of the prototype: 25 control inputs (paper, PMA section). The one
+definition of the budget; the guidance's ``budget_inputs`` defaults to it."""
+
+
 @dataclass(frozen=True)
 class ActuatorParams:
     """
@@ -115,7 +120,7 @@ class ActuatorParams:
     tau_on_s: float = field(default=3.3, metadata={'min': 0.0, 'max': 60.0})
     tau_off_s: float = field(default=1.0, metadata={'min': 0.0, 'max': 60.0})
     two_riser_gain: float = field(default=0.8, metadata={'min': 0.0, 'max': 2.0})
-    budget_inputs: int = 25
+    budget_inputs: int = GAS_BUDGET_INPUTS
     enforce_budget: bool = False
 
     def __post_init__(self) -> None:

@@ -58,6 +58,7 @@ import math
 import os
 from pathlib import Path
 
+from agas_sim_plant.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -67,8 +68,6 @@ __all__ = ['C9', 'CANOPIES', 'G12', 'GRAVITY_M_S2', 'CanopyFileError', 'CanopyPa
 #: Standard gravity [m/s^2] (ISO 2533, the value ambiance uses).
 GRAVITY_M_S2: float = 9.80665
 
-#: Feet to metres (exact, international foot).
-FT_TO_M: float = 0.3048
 
 
 @dataclass(frozen=True)

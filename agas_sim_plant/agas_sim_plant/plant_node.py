@@ -47,7 +47,7 @@ from agas_msgs.node_support import (
     stamp_to_ns,
     SubscriberGate,
 )
-from agas_sim_plant.actuators import ActuatorParams
+from agas_sim_plant.actuators import ActuatorParams, GAS_BUDGET_INPUTS
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.plant import Plant
@@ -77,7 +77,7 @@ class PlantNodeConfig:
     dt_s: float = 0.05
     control_period_s: float = 1.0
     ground_msl_m: float = 150.0
-    budget_inputs: int = 25
+    budget_inputs: int = GAS_BUDGET_INPUTS
     enforce_budget: bool = False
     rate: float = 0.0
     resend_period_s: float = 0.1

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 import matplotlib
 
 matplotlib.use('Agg')
@@ -79,12 +80,13 @@ def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(7, 4.5))
         bins = np.arange(0, max(int(inputs.max()), 26) + 2) - 0.5
         ax.hist(inputs, bins=bins, color='tab:blue', alpha=0.8)
-        ax.axvline(25, color='r', ls='--', label='gas budget (25 inputs)')
+        ax.axvline(GAS_BUDGET_INPUTS, color='r', ls='--',
+                   label=f'gas budget ({GAS_BUDGET_INPUTS} inputs)')
         ax.axvline(inputs.mean(), color='k', label=f'mean {inputs.mean():.1f}')
         ax.set_xlabel('riser inputs per drop')
         ax.set_ylabel('drops')
         ax.set_title(f'Control inputs per drop (max {int(inputs.max())}, '
-                     f'{int((inputs > 25).sum())} drops over budget)')
+                     f'{int((inputs > GAS_BUDGET_INPUTS).sum())} drops over budget)')
         ax.legend()
         ax.grid(alpha=0.3)
         fig.tight_layout()

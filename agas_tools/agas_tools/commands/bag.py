@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 from typing import Any, TYPE_CHECKING
 
+from agas_sim_plant.units import NS_PER_S
 from agas_tools.commands.common import add_force_option, check_output
 from agas_tools.errors import RunFailure, UsageError
 
@@ -28,7 +29,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 # The bag reader and writer (mcap, yaml, rclpy's QoS) are imported where a bag command
 # runs, not when `agas` builds its parser.
-_NS_PER_S = 1_000_000_000
 
 
 def register(subparsers: Any) -> None:
@@ -73,7 +73,7 @@ def format_summary(summary: BagSummary) -> list[str]:
                      f'Repair: agas bag recover {summary.path} OUT.mcap')
     lines += [
         f'writer:     {summary.library}',
-        f'duration:   {summary.duration_ns / _NS_PER_S:.3f} s',
+        f'duration:   {summary.duration_ns / NS_PER_S:.3f} s',
         f'start:      {format_time(summary.start_ns)}',
         f'end:        {format_time(summary.end_ns)}',
         f'messages:   {summary.message_count}',
@@ -219,7 +219,7 @@ def run_recover(args: argparse.Namespace) -> int:
     span = ''
     if writer.start_ns is not None and writer.end_ns is not None:
         span = (f', log time {format_time(writer.start_ns)} .. {format_time(writer.end_ns)}'
-                f' ({(writer.end_ns - writer.start_ns) / _NS_PER_S:.3f} s)')
+                f' ({(writer.end_ns - writer.start_ns) / NS_PER_S:.3f} s)')
     print(f'recovered {writer.message_count} messages on {len(writer.topics)} topics{span}')
     if orphans:
         print(f'skipped {orphans} messages of channels whose definition was lost')

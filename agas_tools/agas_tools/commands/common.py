@@ -58,8 +58,11 @@ def add_study_options(parser: argparse.ArgumentParser) -> None:
 
 def add_config_options(parser: argparse.ArgumentParser) -> None:
     """Add --config and --enforce-budget (the options of every command that flies)."""
+    from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
+
     parser.add_argument('--enforce-budget', action='store_true',
-                        help='enforce the gas budget (guidance.budget_inputs, 25; the paper '
+                        help='enforce the gas budget (guidance.budget_inputs, '
+                             f'{GAS_BUDGET_INPUTS}; the paper '
                              'did not: its max was 33)')
     parser.add_argument('--config', type=Path, metavar='FILE',
                         help='study config, JSON or YAML: sections scenario, wind, canopy, '

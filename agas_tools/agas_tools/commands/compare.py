@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 from agas_tools.commands.common import add_force_option, check_output, check_runs
 from agas_tools.commands.common import scenario_config, StageBars
 from agas_tools.errors import UsageError
@@ -29,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help='a parameter of one of the laws, e.g. wind_ipp:alpha=0.2 '
                              '(repeatable)')
     parser.add_argument('--no-enforce-budget', action='store_true',
-                        help='do not enforce the 25-input gas budget (default: enforced)')
+                        help=f'do not enforce the {GAS_BUDGET_INPUTS}-input gas budget (default: '
+                             'enforced)')
     parser.add_argument('--config', type=Path, metavar='JSON',
                         help='scenario distributions to override (as agas montecarlo)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
