@@ -35,7 +35,7 @@ from agas_guidance.scenario import DropScenario, ScenarioConfig
 from agas_sensors.emulation import CompassEmulator, GpsEmulator, heading_via_quaternion_deg
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.plant import Plant
-from agas_sim_plant.units import NS_PER_S
+from agas_sim_plant.units import NS_PER_S, whole_steps
 from agas_sim_plant.wind import WindProfile
 import numpy as np
 from numpy.typing import NDArray
@@ -133,7 +133,7 @@ def sensor_periods(config: ScenarioConfig, gps_period_s: float | None,
                          f'compass {compass_s!r} s')
     for name, ratio in (('control_period_s / gps_period_s', config.control_period_s / gps_s),
                         ('gps_period_s / dt_s', gps_s / config.dt_s)):
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        if not (whole_steps(ratio, 1.0) or 0) >= 1:
             raise ValueError(f'{name} must be a whole number, got {ratio!r}')
     return gps_s, round(gps_s * 1e9), round(compass_s * 1e9)
 

@@ -21,6 +21,7 @@ from typing import Any, Mapping
 
 from agas_sim_plant.atmosphere import GROUND_MSL_MAX_M, GROUND_MSL_MIN_M
 from agas_sim_plant.canopy import get_canopy
+from agas_sim_plant.units import whole_steps
 from agas_sim_plant.wind import forecast_from_actual, random_profiles, WindModelParams, WindProfile
 import numpy as np
 
@@ -91,8 +92,7 @@ class ScenarioConfig:
         for ok, message in checks:
             if not ok:
                 raise ValueError(f'ScenarioConfig: {message}')
-        steps = self.control_period_s / self.dt_s
-        if abs(steps - round(steps)) > 1e-9:
+        if whole_steps(self.control_period_s, self.dt_s) is None:
             raise ValueError('ScenarioConfig: control_period_s must be a whole number of dt_s')
 
     def to_dict(self) -> dict[str, Any]:

@@ -35,6 +35,7 @@ from .atmosphere import air_density_kg_m3
 from .canopy import CanopyParams
 from .dynamics import heading_at_deg, PointMassConstants
 from .stepping import advance_drops
+from .units import whole_steps
 from .wind import WindProfile
 
 __all__ = ['Plant', 'PlantState', 'Trajectory', 'simulate_uncontrolled']
@@ -321,12 +322,11 @@ class Plant:
             ``dt_s`` (within 1e-9 relative).
 
         """
-        n_steps = round(duration_s / self._dt_s)
-        if duration_s < 0.0 or abs(n_steps * self._dt_s - duration_s) > 1e-9 * max(
-                1.0, abs(duration_s)):
+        n_steps = whole_steps(duration_s, self._dt_s)
+        if n_steps is None:
             raise ValueError(f'duration_s={duration_s!r} is not a non-negative whole multiple '
                              f'of dt_s={self._dt_s!r}')
-        return int(n_steps)
+        return n_steps
 
     def step(self, released_cmd: ArrayLike, duration_s: float) -> None:
         """

@@ -51,6 +51,7 @@ from agas_sim_plant.actuators import ActuatorParams, GAS_BUDGET_INPUTS
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.plant import Plant
+from agas_sim_plant.units import whole_steps
 from agas_sim_plant.wind import load_sounding, SoundingError, WindProfile
 from geometry_msgs.msg import Point, Vector3
 import numpy as np
@@ -99,8 +100,7 @@ class PlantNodeConfig:
                             abs_tol=1e-3):
             raise ConfigError('parameter control_period_s must be a whole number of '
                               f'nanoseconds, got {self.control_period_s!r}')
-        steps = self.control_period_s / self.dt_s
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        if whole_steps(self.control_period_s, self.dt_s) is None:
             raise ConfigError(f'control_period_s ({self.control_period_s!r}) must be a whole '
                               f'number of dt_s ({self.dt_s!r})')
 
