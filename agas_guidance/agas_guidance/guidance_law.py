@@ -27,7 +27,7 @@ releases are wanted, the riser with the larger normalized error component gets i
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 import enum
 import math
@@ -46,6 +46,19 @@ IntArray = NDArray[np.int64]
 
 RISER_NAMES = ('A', 'B', 'C', 'D')
 """Riser order of every (N, 4) riser array: A front, B right, C back, D left."""
+
+NO_RISER_TEXT = 'none'
+"""How a command that releases no riser is shown to people (:func:`riser_text`)."""
+
+
+def riser_letters(released: Sequence[bool]) -> str:
+    """Return the letters of the released risers in ``RISER_NAMES`` order ('' for none)."""
+    return ''.join(name for name, on in zip(RISER_NAMES, released, strict=True) if on)
+
+
+def riser_text(released: Sequence[bool]) -> str:
+    """Return the released risers' letters for people: 'AB', or :data:`NO_RISER_TEXT`."""
+    return riser_letters(released) or NO_RISER_TEXT
 
 DEADBAND_M = 30.0 * FT_TO_M
 """Control is disabled within 30 ft = 9.144 m of the plan (paper, p. 3)."""

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from .guidance_law import GuidanceState, RISER_NAMES
+from .guidance_law import GuidanceState, riser_text
 from .planner import Plan
 
 CHECKPOINT_FORMAT = 'agas_guidance_checkpoint'
@@ -411,7 +411,7 @@ def load_checkpoint(
             report(f'checkpoint {source} is for target {checkpoint.target_en_m}, not '
                    f'{tuple(target_en_m)}: ignored, starting fresh')
             return None
-    released = ''.join(name for name, r in zip(RISER_NAMES, checkpoint.released, strict=True) if r)
     report(f'resuming from checkpoint {source}: {checkpoint.inputs_used} inputs used, '
-           f'control {"on" if checkpoint.control_on else "off"}, released {released or "none"}')
+           f'control {"on" if checkpoint.control_on else "off"}, released '
+           f'{riser_text(checkpoint.released)}')
     return checkpoint

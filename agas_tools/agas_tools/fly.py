@@ -37,7 +37,7 @@ import time
 from typing import Any, Callable, IO, Mapping
 
 from agas_guidance.data_checks import DataCheckParams, FaultLog
-from agas_guidance.guidance_law import RISER_NAMES
+from agas_guidance.guidance_law import riser_text
 from agas_guidance.guidance_node import GuidanceNodeConfig
 from agas_guidance.persistence import load_checkpoint, plan_digest
 from agas_guidance.plan_messages import read_plan_file
@@ -266,7 +266,7 @@ class FlyMonitor(Node):
 
     def _on_command(self, msg: RiserCommand) -> None:
         flags = (msg.release_a, msg.release_b, msg.release_c, msg.release_d)
-        released = ''.join(name for name, on in zip(RISER_NAMES, flags) if on) or 'none'
+        released = riser_text(flags)
         if released != self._released:
             self._released = released
             self._say(f'risers released: {released} ({msg.inputs_used} inputs used)')

@@ -64,7 +64,7 @@ import tempfile
 import time
 from typing import Any, Callable, IO, Mapping, Sequence
 
-from agas_guidance.guidance_law import RISER_NAMES
+from agas_guidance.guidance_law import riser_text
 from agas_guidance.guidance_node import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.conventions import (
     listening_qos,
@@ -535,8 +535,8 @@ class CommandFields:
 
     @property
     def letters(self) -> str:
-        """Give the released risers' letters, '-' for none."""
-        return ''.join(n for n, on in zip(RISER_NAMES, self.release) if on) or '-'
+        """Give the released risers' letters, 'none' for none."""
+        return riser_text(self.release)
 
     def __str__(self) -> str:
         return (f't {format_stamp(self.stamp_ns)}  released {self.letters:<2}  inputs_used '
@@ -591,7 +591,7 @@ def _counts(counter: Counter[str]) -> str:
 
 def release_counts(commands: Sequence[CommandFields]) -> Counter[str]:
     """How often each set of risers was commanded released ('none' for none)."""
-    return Counter('none' if c.letters == '-' else c.letters for c in commands)
+    return Counter(c.letters for c in commands)
 
 
 def fault_counts(statuses: Sequence[GuidanceStatus]) -> Counter[str]:

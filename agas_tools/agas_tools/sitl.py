@@ -35,7 +35,7 @@ import time
 from typing import Any, Callable, IO, Mapping
 
 from agas_guidance.batch import sensor_periods, sensor_sample_counts
-from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
+from agas_guidance.guidance_law import GuidanceParams, riser_letters
 from agas_guidance.laws import format_law_params, law_version
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import draw_scenario, DropScenario
@@ -362,8 +362,7 @@ def write_plant_params(run: RunDirectory, carp_en_m: tuple[float, float], rate: 
 
 def released_letters(msg: RiserCommand) -> str:
     """Riser command as the letters of the released risers ('' = none, 'AB', ...)."""
-    flags = (msg.release_a, msg.release_b, msg.release_c, msg.release_d)
-    return ''.join(name for name, on in zip(RISER_NAMES, flags) if on)
+    return riser_letters((msg.release_a, msg.release_b, msg.release_c, msg.release_d))
 
 
 class SupervisorNode(Node):
