@@ -1,52 +1,5 @@
-"""Replay a bag's sensor streams to a fresh guidance node and record what it commands.
-
-``agas replay FILE`` (:mod:`agas_tools.commands.replay`) calls :func:`run_replay`:
-
-1. :func:`load_replay_input` reads the GPS fixes, compass headings and plans of the bag
-   (the CDR bytes as recorded, in log-time order) and the recorded riser commands. The
-   fix and heading topics are the graph's, or a flight's driver topics
-   (:func:`sensor_topics`); the heading may be a QuaternionStamped, an Imu or a Float64
-   (the node's ``heading_source`` follows it).
-2. A fresh ``python -m agas_guidance.guidance_node`` on an isolated ROS domain, with its
-   defaults (``agas_guidance/config/guidance_controller.yaml``), ``use_sim_time``, the
-   pairing's ``lockstep`` value, ``sensor_qos: reliable`` and the user's overrides.
-3. The replay runs on the bag's own clock: before a message logged at ``t`` it publishes
-   ``/clock = t`` (in lockstep the guidance checks its inputs against their stamps, on
-   hardware against its clock: see the pairings below). The plan goes
-   first (transient local; a ``--plan`` file replaces the bag's), then every fix and
-   heading in log-time order (ties in file order), each as the bytes recorded.
-4. Lockstep pacing: after each fix the replay waits for the riser command and the status
-   stamped with that fix before it sends anything else, so the node decides exactly one
-   fix at a time, as fast as it answers, and the same bag gives the same commands.
-
-Pairing of fix and heading (``--pairing``):
-
-* ``stamp`` (``lockstep: true``), for a recording of the lockstep graph (``agas sitl``):
-  the node decides a fix stamped ``t`` with the heading stamped ``t``; the replay waits
-  for the command once both were sent, in whichever order the bag has them (the node
-  decides its buffered fixes in stamp order, so one still missing its heading holds the
-  later ones back, and so does the replay).
-* ``latest`` (``lockstep: false``), for a flight's sensor streams (headings at their own
-  times): the node decides each fix on arrival with the latest heading it has taken and
-  checks stamps against its own clock, and its stale-fix timer reports gaps in the fix
-  stream. So the replay makes sure the node has taken everything sent before each fix
-  and after each clock tick (every reliable reader acknowledged it, then a
-  parameter-service round trip to the node: its executor takes ready subscriptions and
-  timers before services): the heading a fix is paired with is the last one logged
-  before it in the bag, the node's clock is the fix's log time, and a stale-fix report
-  comes at the tick that made it due; the same bag gives the same commands and statuses
-  at the same log times. The decision of a fix is the first status after it that is not
-  a stale-fix report of the timer. Each decision's status names the heading used; should
-  one have used another (seen about once in 60 replays on two loaded cores before ticks
-  were synchronized too), the replay starts again from the beginning with a fresh node,
-  up to :data:`MAX_ATTEMPTS` times.
-* ``auto``: ``stamp`` if the bag holds recorded riser commands, else ``latest``.
-
-``--check`` compares the replayed commands with the recorded ones message for message
-(stamp, releases, inputs used and remaining). A lockstep recording may hold a step the
-plant re-sent until the graph heard it (a fix and heading repeated with the same stamp,
-e.g. step 0 before the guidance's start-up gate opened): it is sent once, and a command
-repeated for it (same stamp, same command) counts once on both sides.
+"""The replay itself: a fresh guidance node in its own domain, the bag's clock, plan and
+sensor messages sent one fix at a time, the answers collected.
 """
 
 from __future__ import annotations
@@ -62,13 +15,11 @@ import signal
 import sys
 import tempfile
 import time
-from typing import Any, Callable, IO, Mapping, Sequence
+from typing import Any, Callable, IO, Mapping
 
-from agas_guidance.guidance_law import riser_text
 from agas_guidance.guidance_node import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.conventions import (
     listening_qos,
-    NAMESPACE,
     QOS_CLOCK,
     QOS_COMMAND,
     QOS_LOCKSTEP,
@@ -84,32 +35,39 @@ from agas_msgs.conventions import (
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_msgs.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
 from agas_msgs.node_support import StopSignals
-from agas_tools.bag_reader import (
-    BagReadError,
-    DAMAGE_ERRORS,
-    definition_difference,
-    directory_type_hashes,
-    find_graph_topics,
-    format_time,
-    parse_definition,
-    parse_run_metadata,
-    RecordStream,
-    resolve_bag_file,
-    summarize,
-)
 from agas_tools.bag_writer import (
     BagWriter,
-    message_definition,
-    MessageDefinitionError,
-    normalize_type_name,
     qos_to_dict,
-    RUN_METADATA_NAME,
-    type_description_hash,
 )
 from agas_tools.dds_profile import with_fastdds_profile
 from agas_tools.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, report, RunFailure
 from agas_tools.errors import UsageError
-from agas_tools.node_params import check_overrides, parse_assignment
+from agas_tools.replay.compare import (
+    collapse_repeats,
+    command_table,
+    CommandDifference,
+    CommandFields,
+    compare_commands,
+    fault_counts,
+    FIX_CONTENT_FAULTS,
+    format_stamp,
+    HEADING_FAULTS,
+    MODE_NAMES,
+    release_counts,
+)
+from agas_tools.replay.inputs import (
+    choose_pairing,
+    HEADING_TYPE_NAMES,
+    load_replay_input,
+    ReplayInput,
+)
+from agas_tools.replay.params import (
+    guidance_config_file,
+    guidance_defaults,
+    GUIDANCE_MODULE,
+    GUIDANCE_NAME,
+    guidance_parameters,
+)
 from agas_tools.processes import (
     acquire_domain_id,
     DomainLease,
@@ -117,8 +75,6 @@ from agas_tools.processes import (
     ManagedProcess,
     ros_environ,
 )
-from mcap.reader import SeekingReader
-from mcap.records import Message
 from rcl_interfaces.srv import GetParameters
 import rclpy
 from rclpy.context import Context
@@ -132,41 +88,17 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import NavSatFix
 import yaml
 
-GUIDANCE_MODULE = 'agas_guidance.guidance_node'
-GUIDANCE_NAME = 'guidance_controller'
-GUIDANCE_PACKAGE = 'agas_guidance'
-GUIDANCE_CONFIG = 'config/guidance_controller.yaml'
 REPLAY_NODE_NAME = 'bag_replay'
+
 
 MAX_ATTEMPTS = 3
 """Replays of a bag whose fix and heading the node took out of order (latest pairing)."""
 SLOW_ACK_S = 2.0
 """An acknowledgement slower than this, s, means the Fast DDS profile is not in effect."""
 
-FIX_CONTENT_FAULTS = (GuidanceStatus.FAULT_NO_FIX | GuidanceStatus.FAULT_INVALID_FIX
-                      | GuidanceStatus.FAULT_FIX_JUMP | GuidanceStatus.FAULT_STAMP_ORDER)
-"""Faults of a fix message itself (a decision on a stale stream carries one of them)."""
-HEADING_FAULTS = GuidanceStatus.FAULT_NO_HEADING | GuidanceStatus.FAULT_STAMP_ORDER
-"""A decision with one of these may not use the heading it was paired with, by design."""
-MODE_NAMES = {int(getattr(GuidanceStatus, n)): n[len('MODE_'):].lower().replace('_', ' ')
-              for n in dir(GuidanceStatus) if n.startswith('MODE_')}
-FAULT_NAMES = {int(getattr(GuidanceStatus, n)): n[len('FAULT_'):].lower().replace('_', ' ')
-               for n in dir(GuidanceStatus) if n.startswith('FAULT_') and n != 'FAULT_NONE'}
 
 #: Subscription profile for the node's answers: reliable, deep enough for any burst.
 QOS_ANSWERS = listening_qos(QOS_COMMAND)
-
-_MESSAGE_TYPES: dict[str, Any] = {
-    TOPIC_FIX: NavSatFix, TOPIC_HEADING: HEADING_MESSAGES['quaternion'],
-    TOPIC_PLAN: PlannedTrajectory, TOPIC_RISER_COMMAND: RiserCommand,
-}
-"""Message type of each replayed relative topic (the heading's depends on the bag)."""
-
-FIX_TYPE_NAME = 'sensor_msgs/msg/NavSatFix'
-HEADING_TYPE_NAMES = {'quaternion': 'geometry_msgs/msg/QuaternionStamped',
-                      'imu': 'sensor_msgs/msg/Imu', 'compass_hdg': 'std_msgs/msg/Float64'}
-"""Bag type name of each heading form the guidance takes (its ``heading_source``)."""
-HEADING_SOURCES_BY_TYPE = {name: source for source, name in HEADING_TYPE_NAMES.items()}
 
 
 class ForeignGraph(RunFailure):
@@ -175,457 +107,6 @@ class ForeignGraph(RunFailure):
 
 class PairingRace(RunFailure):
     """The node decided a fix before it took the heading sent ahead of it (latest pairing)."""
-
-
-# --------------------------------------------------------------------------- the input
-
-
-@dataclass(frozen=True)
-class BagRecord:
-    """One recorded message: its CDR bytes as recorded and the decoded message."""
-
-    relative: str
-    log_time_ns: int
-    data: bytes
-    message: Any
-
-    @property
-    def stamp_ns(self) -> int:
-        """Header stamp, ns (the log time for a message without header: Float64 headings)."""
-        header = getattr(self.message, 'header', None)
-        return stamp_to_ns(header.stamp) if header is not None else self.log_time_ns
-
-
-@dataclass
-class ReplayInput:
-    """What a replay needs of a bag.
-
-    Attributes:
-        path: the bag.
-        namespace: the graph namespace of its topics (``/agas``).
-        topics: relative graph topic -> topic in the bag.
-        sensors: fixes, headings and plans in log-time order.
-        commands: the recorded riser commands in log-time order.
-        run: the ``agas_run`` metadata (decoded).
-        note: what was noticed while reading (a damaged file), or ''.
-        heading_source: the form of the headings (the guidance's ``heading_source``).
-    """
-
-    path: Path
-    namespace: str
-    topics: dict[str, str]
-    sensors: list[BagRecord]
-    commands: list[BagRecord]
-    run: dict[str, Any]
-    note: str = ''
-    heading_source: str = 'quaternion'
-
-    def of(self, relative: str) -> list[BagRecord]:
-        """Return the sensor records of one relative topic."""
-        return [r for r in self.sensors if r.relative == relative]
-
-    @property
-    def has_commands(self) -> bool:
-        """Tell whether the bag holds recorded riser commands (a recording of the graph)."""
-        return TOPIC_RISER_COMMAND in self.topics
-
-
-def _check_schema(topic: str, type_name: str, schema_text: str, encoding: str = 'ros2msg',
-                  recorded_hash: str = '') -> None:
-    """Refuse a topic whose recorded definition means something else than the installed one.
-
-    Whoever wrote the bag (``ros2 bag record``, rosbags, Foxglove, mcap), the texts may
-    differ in comments, layout, dependency order and the form of type names. Where the bag
-    records the type's RIHS01 hash (channel metadata ``topic_type_hash``, or the directory's
-    ``metadata.yaml``) an equal hash accepts it; otherwise both definitions are parsed
-    (rosbags' parser) and compared field by field, and the first differing field is named.
-    """
-    name = normalize_type_name(type_name)
-    try:
-        installed_text = message_definition(name)
-    except MessageDefinitionError as exc:
-        raise UsageError(f'{type_name} is not installed: {exc}') from None
-    installed_hash = type_description_hash(name)
-    if recorded_hash and installed_hash and recorded_hash == installed_hash:
-        return
-    try:
-        recorded = parse_definition(name, schema_text, encoding)
-    except ValueError as exc:
-        raise UsageError(f"{topic}: the bag's definition cannot be read ({exc})") from None
-    difference = definition_difference(name, recorded, parse_definition(name, installed_text))
-    if difference is None and recorded_hash and installed_hash:
-        difference = f'type hash: recorded {recorded_hash}, installed {installed_hash}'
-    if difference is not None:
-        raise UsageError(f"{topic}: the bag's {name} differs from the installed one "
-                         f'({difference}); it cannot be replayed as recorded')
-
-
-def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None,
-                      fix_topic: str | None = None, heading_topic: str | None = None
-                      ) -> ReplayInput:
-    """Read the fixes, headings, plans and riser commands of a bag.
-
-    Args:
-        path: the ``.mcap`` bag (complete, or without summary: read up to its damage).
-        namespace: the graph namespace in the bag; None: found from the topics.
-        fix_topic: the bag's NavSatFix topic (None: the graph's, else the only one).
-        heading_topic: the bag's heading topic, of any form in
-            :data:`HEADING_SOURCES_BY_TYPE` (None: see :func:`sensor_topics`).
-
-    Raises:
-        UsageError: if the file is unreadable, holds no fixes, or was recorded with
-            other message definitions.
-    """
-    try:
-        hashes = directory_type_hashes(path)
-        path = resolve_bag_file(path)
-        info = summarize(path)
-    except BagReadError as exc:
-        raise UsageError(str(exc)) from None
-    bag_topics = {t.name: t.type_name for t in info.topics}
-    names = find_graph_topics(bag_topics, namespace)
-    heading_source = sensor_topics(path, bag_topics, names, namespace, fix_topic,
-                                   heading_topic)
-    fix_name = names[TOPIC_FIX]
-    graph_ns = (fix_name[:-len('/' + TOPIC_FIX)] or '/') if fix_name.endswith(
-        '/' + TOPIC_FIX) else (namespace or NAMESPACE)
-    types = {**_MESSAGE_TYPES, TOPIC_HEADING: HEADING_MESSAGES[heading_source]}
-    wanted = {names[r]: r for r in types if r in names}
-    records: list[BagRecord] = []
-    checked: set[int] = set()
-    note = ''
-    try:
-        if info.indexed:
-            with open(path, 'rb') as stream:
-                reader = SeekingReader(stream)
-                for schema, channel, message in reader.iter_messages(
-                        topics=sorted(wanted), log_time_order=True):
-                    relative = wanted[channel.topic]
-                    records.append(_record(relative, types[relative], message, schema,
-                                           channel, checked, hashes))
-        else:
-            raw = RecordStream(path)
-            for item in raw:
-                if not isinstance(item, Message):
-                    continue
-                channel = raw.bag.channels.get(item.channel_id)
-                if channel is None or channel.topic not in wanted:
-                    continue
-                relative = wanted[channel.topic]
-                records.append(_record(relative, types[relative], item,
-                                       raw.bag.schemas.get(channel.schema_id), channel,
-                                       checked, hashes))
-            records.sort(key=lambda r: r.log_time_ns)
-            note = f'{path} is incomplete ({raw.bag.error}); replaying what was read'
-    except DAMAGE_ERRORS + (OSError,) as exc:
-        raise UsageError(f'{path}: cannot read: {exc} (a damaged bag: agas bag recover '
-                         f'{path} OUT.mcap keeps what is intact)') from None
-    run = parse_run_metadata(info.metadata.get(RUN_METADATA_NAME, {}))
-    return ReplayInput(path, graph_ns, names,
-                       [r for r in records if r.relative != TOPIC_RISER_COMMAND],
-                       [r for r in records if r.relative == TOPIC_RISER_COMMAND], run, note,
-                       heading_source)
-
-
-def sensor_topics(path: Path, bag_topics: Mapping[str, str], names: dict[str, str],
-                  namespace: str | None, fix_topic: str | None, heading_topic: str | None
-                  ) -> str:
-    """Choose the fix and heading topics of a bag (into ``names``); return the heading form.
-
-    The GPS: ``fix_topic``, else the graph's, else the bag's only NavSatFix topic. The
-    compass: ``heading_topic``, else the graph's, else the bag's only QuaternionStamped or
-    Imu topic, or a Float64 topic whose name ends in ``compass_hdg`` (MAVROS); a bag
-    without one is replayed without headings (the node reports "no heading").
-
-    Raises:
-        UsageError: a named topic missing or of the wrong type, no fix topic, or several
-            candidates and none named.
-    """
-    def listed(topics: Sequence[str]) -> str:
-        return ', '.join(f'{t} ({bag_topics[t]})' for t in topics) or 'none'
-
-    fixes = sorted(t for t, ty in bag_topics.items() if ty == FIX_TYPE_NAME)
-    if fix_topic is not None:
-        if bag_topics.get(fix_topic) != FIX_TYPE_NAME:
-            raise UsageError(f'--fix-topic {fix_topic}: not a {FIX_TYPE_NAME} topic of '
-                             f'{path} (its NavSatFix topics: {", ".join(fixes) or "none"})')
-        names[TOPIC_FIX] = fix_topic
-    elif TOPIC_FIX not in names:
-        if not fixes:
-            where = qualified(TOPIC_FIX, namespace or NAMESPACE)
-            raise UsageError(f'{path}: no GPS fixes in the bag ({FIX_TYPE_NAME} on '
-                             f'{where} or */{TOPIC_FIX}, or any one NavSatFix topic)')
-        if len(fixes) > 1:
-            raise UsageError(f'{path} has several NavSatFix topics ({", ".join(fixes)}); '
-                             'choose one with --fix-topic')
-        names[TOPIC_FIX] = fixes[0]
-    if heading_topic is not None:
-        if bag_topics.get(heading_topic) not in HEADING_SOURCES_BY_TYPE:
-            kinds = [t for t, ty in bag_topics.items() if ty in HEADING_SOURCES_BY_TYPE]
-            raise UsageError(f'--heading-topic {heading_topic}: not a heading topic of '
-                             f'{path} (one of {", ".join(HEADING_SOURCES_BY_TYPE)}; the bag '
-                             f'has: {listed(sorted(kinds))})')
-        names[TOPIC_HEADING] = heading_topic
-    elif TOPIC_HEADING not in names:
-        mavros_hdg = HEADING_TYPE_NAMES['compass_hdg']
-        headings = sorted(t for t, ty in bag_topics.items()
-                          if HEADING_SOURCES_BY_TYPE.get(ty) in ('quaternion', 'imu')
-                          or (ty == mavros_hdg and t.endswith('compass_hdg')))
-        if len(headings) > 1:
-            raise UsageError(f'{path} has several heading topics ({listed(headings)}); '
-                             'choose one with --heading-topic')
-        if headings:
-            names[TOPIC_HEADING] = headings[0]
-    if TOPIC_HEADING not in names:
-        return 'quaternion'
-    return HEADING_SOURCES_BY_TYPE[bag_topics[names[TOPIC_HEADING]]]
-
-
-def _record(relative: str, msg_type: Any, message: Message, schema: Any, channel: Any,
-            checked: set[int], hashes: Mapping[str, str] | None = None) -> BagRecord:
-    """Decode one raw message of a graph topic (its schema checked once per channel).
-
-    ``hashes``: topic -> recorded type hash of a bag directory's metadata.yaml.
-    """
-    if channel.id not in checked:
-        if schema is None:
-            raise UsageError(f'{channel.topic}: the bag has no schema for this channel')
-        recorded_hash = (dict(channel.metadata).get('topic_type_hash', '')
-                         or (hashes or {}).get(channel.topic, ''))
-        _check_schema(channel.topic, schema.name, schema.data.decode('utf-8', 'replace'),
-                      schema.encoding, recorded_hash)
-        checked.add(channel.id)
-    try:
-        decoded = deserialize_message(bytes(message.data), msg_type)
-    except Exception as exc:  # rclpy raises plain exceptions for bad CDR
-        raise UsageError(f'{channel.topic}: message at log time {message.log_time} does '
-                         f'not decode: {exc}') from None
-    return BagRecord(relative, int(message.log_time), bytes(message.data), decoded)
-
-
-def choose_pairing(requested: str, has_commands: bool, heading_source: str = 'quaternion'
-                   ) -> tuple[str, str]:
-    """Resolve ``--pairing`` to 'stamp' or 'latest'; return it with the reason.
-
-    Raises:
-        UsageError: for ``stamp`` with Float64 headings (they carry no stamp).
-    """
-    unstamped = heading_source == 'compass_hdg'
-    if requested == 'stamp':
-        if unstamped:
-            raise UsageError('--pairing stamp: the std_msgs/Float64 headings of the bag carry '
-                             'no stamp to pair a fix with; use --pairing latest')
-        return 'stamp', 'as asked (--pairing stamp)'
-    if requested == 'latest':
-        return 'latest', 'as asked (--pairing latest)'
-    if unstamped:
-        return 'latest', ('the headings (std_msgs/Float64) carry no stamp: each fix with '
-                          'the latest heading, as in flight')
-    if has_commands:
-        return 'stamp', ('the bag holds recorded riser commands (a lockstep graph '
-                         'recording): each fix with the heading of its stamp')
-    return 'latest', ('the bag holds only sensor streams: each fix with the latest '
-                      'heading, as in flight')
-
-
-# --------------------------------------------------------------------------- parameters
-
-
-def guidance_config_file() -> Path:
-    """Find the guidance node's default parameter file (installed share, else source tree).
-
-    Raises:
-        UsageError: if neither exists.
-    """
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory(GUIDANCE_PACKAGE)) / GUIDANCE_CONFIG
-        if path.is_file():
-            return path
-    except (ImportError, LookupError, ValueError):
-        pass
-    source = Path(__file__).resolve().parents[2] / GUIDANCE_PACKAGE / GUIDANCE_CONFIG
-    if source.is_file():
-        return source
-    raise UsageError(f'cannot find {GUIDANCE_PACKAGE}/{GUIDANCE_CONFIG}: source '
-                     'scripts/env.sh (or run bash scripts/setup.sh)')
-
-
-def guidance_defaults(config_file: Path) -> dict[str, Any]:
-    """Read the ``ros__parameters`` of the guidance node's parameter file."""
-    try:
-        data = yaml.safe_load(config_file.read_text(encoding='utf-8')) or {}
-        return dict(next(iter(data.values()))['ros__parameters'])
-    except (OSError, yaml.YAMLError, StopIteration, KeyError, TypeError, AttributeError):
-        raise UsageError(f'{config_file}: not a ROS parameter file') from None
-
-
-def parse_parameter(text: str) -> tuple[str, Any]:
-    """Parse a ``--param NAME:=VALUE`` (the grammar of :mod:`agas_tools.node_params`)."""
-    return parse_assignment(text, '--param')
-
-
-REPLAY_PARAMETERS = {
-    'sensor_qos': 'reliable',    # nothing the replay sends may be dropped
-    'use_sim_time': True,        # the bag's clock
-    'checkpoint_file': '',       # a fresh node: neither resume from nor write a checkpoint
-    'wait_for_subscribers': 0,   # the replay is the only command subscriber
-}
-"""What the replay sets on its guidance node besides ``lockstep`` (overrides still win)."""
-
-_NOT_FROM_THE_RUN = set(REPLAY_PARAMETERS) | {'lockstep', 'fix_topic', 'heading_source',
-                                              'heading_topic'}
-
-
-def guidance_parameters(pairing: str, defaults: Mapping[str, Any], run: Mapping[str, Any],
-                        overrides: Mapping[str, Any], heading_source: str = 'quaternion'
-                        ) -> dict[str, Any]:
-    """Return the parameters of the replay's guidance node, on top of its parameter file.
-
-    Precedence, lowest first: the bag's ``agas_run`` ``guidance_parameters`` (the
-    guidance-law and data-check values the recording was made with, when the recorder
-    was told them), the pairing (``lockstep``) with :data:`REPLAY_PARAMETERS` and the
-    heading form (``heading_source``, on the graph's heading topic), then ``overrides``.
-
-    Raises:
-        UsageError: if an override names a parameter the node does not have.
-    """
-    known = set(defaults) | {'use_sim_time'}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise UsageError(f'unknown guidance parameter(s) {unknown}; the node has: '
-                         f'{", ".join(sorted(known))}')
-    overrides = check_overrides(overrides, {**defaults, 'use_sim_time': True}, '--param')
-    params: dict[str, Any] = {}
-    recorded = run.get('guidance_parameters')
-    if isinstance(recorded, Mapping):
-        params.update({k: v for k, v in recorded.items()
-                       if k in defaults and k not in _NOT_FROM_THE_RUN})
-    params.update(lockstep=pairing == 'stamp', **REPLAY_PARAMETERS)
-    # The replay sends the bag's headings, whatever their form, on the graph's topic.
-    params.update(heading_source=heading_source, heading_topic=TOPIC_HEADING)
-    params.update(overrides)
-    return params
-
-
-# --------------------------------------------------------------------------- commands
-
-
-def format_stamp(stamp_ns: int) -> str:
-    """Format a stamp: seconds for sim time, a UTC date and time for wall-clock stamps."""
-    return format_time(stamp_ns, sim_suffix='')
-
-
-@dataclass(frozen=True)
-class CommandFields:
-    """The fields of a RiserCommand that --check compares."""
-
-    stamp_ns: int
-    release: tuple[bool, bool, bool, bool]
-    inputs_used: int
-    inputs_remaining: int
-
-    @classmethod
-    def of(cls, msg: RiserCommand) -> CommandFields:
-        """Fields of a message."""
-        return cls(stamp_to_ns(msg.header.stamp),
-                   (bool(msg.release_a), bool(msg.release_b), bool(msg.release_c),
-                    bool(msg.release_d)),
-                   int(msg.inputs_used), int(msg.inputs_remaining))
-
-    @property
-    def letters(self) -> str:
-        """Give the released risers' letters, 'none' for none."""
-        return riser_text(self.release)
-
-    def __str__(self) -> str:
-        return (f't {format_stamp(self.stamp_ns)}  released {self.letters:<2}  inputs_used '
-                f'{self.inputs_used}  inputs_remaining {self.inputs_remaining}')
-
-
-@dataclass(frozen=True)
-class CommandDifference:
-    """One position of the command sequences where recorded and replayed differ."""
-
-    index: int
-    recorded: CommandFields | None
-    replayed: CommandFields | None
-
-    def lines(self) -> list[str]:
-        """Describe the difference in three lines."""
-        stamp = (self.recorded or self.replayed)
-        assert stamp is not None
-        return [f'first difference: command #{self.index + 1} (stamp '
-                f'{format_stamp(stamp.stamp_ns)})',
-                f'  recorded:  {self.recorded if self.recorded else "(none)"}',
-                f'  replayed:  {self.replayed if self.replayed else "(none)"}']
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form."""
-        def one(c: CommandFields | None) -> dict[str, Any] | None:
-            return None if c is None else {**asdict(c), 'release': list(c.release)}
-        return {'index': self.index, 'recorded': one(self.recorded),
-                'replayed': one(self.replayed)}
-
-
-def collapse_repeats(commands: Sequence[CommandFields]) -> list[CommandFields]:
-    """Drop each command equal to the one before it (the answer to a re-sent step)."""
-    return [c for i, c in enumerate(commands) if i == 0 or c != commands[i - 1]]
-
-
-def compare_commands(recorded: Sequence[CommandFields], replayed: Sequence[CommandFields]
-                     ) -> list[CommandDifference]:
-    """Compare two command sequences position by position (a missing one is a difference)."""
-    differences = []
-    for index in range(max(len(recorded), len(replayed))):
-        a = recorded[index] if index < len(recorded) else None
-        b = replayed[index] if index < len(replayed) else None
-        if a != b:
-            differences.append(CommandDifference(index, a, b))
-    return differences
-
-
-def _counts(counter: Counter[str]) -> str:
-    return ' | '.join(f'{name} {count}' for name, count in counter.most_common()) or '-'
-
-
-def release_counts(commands: Sequence[CommandFields]) -> Counter[str]:
-    """How often each set of risers was commanded released ('none' for none)."""
-    return Counter(c.letters for c in commands)
-
-
-def fault_counts(statuses: Sequence[GuidanceStatus]) -> Counter[str]:
-    """In how many statuses each fault bit was set."""
-    faults: Counter[str] = Counter()
-    for status in statuses:
-        for bit, name in FAULT_NAMES.items():
-            if int(status.faults) & bit:
-                faults[name] += 1
-    return faults
-
-
-def command_table(commands: Sequence[CommandFields], statuses: Sequence[GuidanceStatus]
-                  ) -> list[str]:
-    """Summarize what the node commanded: commands, releases, inputs, modes, faults."""
-    lines = []
-    if commands:
-        lines.append(f'  commands   {len(commands)}, t {format_stamp(commands[0].stamp_ns)} .. '
-                     f'{format_stamp(commands[-1].stamp_ns)}')
-        lines.append(f'  releases   {_counts(release_counts(commands))}')
-        last = commands[-1]
-        budget = ('budget not enforced' if last.inputs_remaining < 0
-                  else f'{last.inputs_remaining} left in the budget')
-        lines.append(f'  inputs     {last.inputs_used} used ({budget})')
-    else:
-        lines.append('  commands   0')
-    modes = Counter(MODE_NAMES.get(int(s.mode), f'mode {s.mode}') for s in statuses)
-    lines.append(f'  modes      {_counts(modes)}  ({len(statuses)} statuses)')
-    faults = fault_counts(statuses)
-    lines.append(f'  faults     {_counts(faults) if faults else "none"}')
-    return lines
-
-
-# --------------------------------------------------------------------------- the run
 
 
 @dataclass(frozen=True)

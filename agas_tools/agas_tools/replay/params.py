@@ -1,0 +1,97 @@
+"""The parameters of the replay's guidance node: its parameter file, the bag's recorded
+values and the ``--param`` overrides.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from agas_msgs.conventions import (
+    TOPIC_HEADING,
+)
+from agas_tools.errors import UsageError
+from agas_tools.node_params import check_overrides, parse_assignment
+import yaml
+
+GUIDANCE_MODULE = 'agas_guidance.guidance_node'
+GUIDANCE_NAME = 'guidance_controller'
+GUIDANCE_PACKAGE = 'agas_guidance'
+GUIDANCE_CONFIG = 'config/guidance_controller.yaml'
+
+
+def guidance_config_file() -> Path:
+    """Find the guidance node's default parameter file (installed share, else source tree).
+
+    Raises:
+        UsageError: if neither exists.
+    """
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory(GUIDANCE_PACKAGE)) / GUIDANCE_CONFIG
+        if path.is_file():
+            return path
+    except (ImportError, LookupError, ValueError):
+        pass
+    source = Path(__file__).resolve().parents[2] / GUIDANCE_PACKAGE / GUIDANCE_CONFIG
+    if source.is_file():
+        return source
+    raise UsageError(f'cannot find {GUIDANCE_PACKAGE}/{GUIDANCE_CONFIG}: source '
+                     'scripts/env.sh (or run bash scripts/setup.sh)')
+
+
+def guidance_defaults(config_file: Path) -> dict[str, Any]:
+    """Read the ``ros__parameters`` of the guidance node's parameter file."""
+    try:
+        data = yaml.safe_load(config_file.read_text(encoding='utf-8')) or {}
+        return dict(next(iter(data.values()))['ros__parameters'])
+    except (OSError, yaml.YAMLError, StopIteration, KeyError, TypeError, AttributeError):
+        raise UsageError(f'{config_file}: not a ROS parameter file') from None
+
+
+def parse_parameter(text: str) -> tuple[str, Any]:
+    """Parse a ``--param NAME:=VALUE`` (the grammar of :mod:`agas_tools.node_params`)."""
+    return parse_assignment(text, '--param')
+
+
+REPLAY_PARAMETERS = {
+    'sensor_qos': 'reliable',    # nothing the replay sends may be dropped
+    'use_sim_time': True,        # the bag's clock
+    'checkpoint_file': '',       # a fresh node: neither resume from nor write a checkpoint
+    'wait_for_subscribers': 0,   # the replay is the only command subscriber
+}
+"""What the replay sets on its guidance node besides ``lockstep`` (overrides still win)."""
+
+_NOT_FROM_THE_RUN = set(REPLAY_PARAMETERS) | {'lockstep', 'fix_topic', 'heading_source',
+                                              'heading_topic'}
+
+
+def guidance_parameters(pairing: str, defaults: Mapping[str, Any], run: Mapping[str, Any],
+                        overrides: Mapping[str, Any], heading_source: str = 'quaternion'
+                        ) -> dict[str, Any]:
+    """Return the parameters of the replay's guidance node, on top of its parameter file.
+
+    Precedence, lowest first: the bag's ``agas_run`` ``guidance_parameters`` (the
+    guidance-law and data-check values the recording was made with, when the recorder
+    was told them), the pairing (``lockstep``) with :data:`REPLAY_PARAMETERS` and the
+    heading form (``heading_source``, on the graph's heading topic), then ``overrides``.
+
+    Raises:
+        UsageError: if an override names a parameter the node does not have.
+    """
+    known = set(defaults) | {'use_sim_time'}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise UsageError(f'unknown guidance parameter(s) {unknown}; the node has: '
+                         f'{", ".join(sorted(known))}')
+    overrides = check_overrides(overrides, {**defaults, 'use_sim_time': True}, '--param')
+    params: dict[str, Any] = {}
+    recorded = run.get('guidance_parameters')
+    if isinstance(recorded, Mapping):
+        params.update({k: v for k, v in recorded.items()
+                       if k in defaults and k not in _NOT_FROM_THE_RUN})
+    params.update(lockstep=pairing == 'stamp', **REPLAY_PARAMETERS)
+    # The replay sends the bag's headings, whatever their form, on the graph's topic.
+    params.update(heading_source=heading_source, heading_topic=TOPIC_HEADING)
+    params.update(overrides)
+    return params
