@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 
-from agas_guidance.guidance_law import GAS_BUDGET_INPUTS
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 from agas_tools.compare import format_table, run_comparison
 import numpy as np
 

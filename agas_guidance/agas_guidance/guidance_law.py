@@ -27,16 +27,18 @@ releases are wanted, the riser with the larger normalized error component gets i
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 import enum
 import math
 from typing import Any
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
+from agas_sim_plant.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .cone import cone_radius_m, FT_TO_M, GROUND_RADIUS_M, TOP_RADIUS_M
+from .cone import cone_radius_m, GROUND_RADIUS_M, TOP_RADIUS_M
 from .planner import Plan
 
 FloatArray = NDArray[np.float64]
@@ -46,14 +48,25 @@ IntArray = NDArray[np.int64]
 RISER_NAMES = ('A', 'B', 'C', 'D')
 """Riser order of every (N, 4) riser array: A front, B right, C back, D left."""
 
+NO_RISER_TEXT = 'none'
+"""How a command that releases no riser is shown to people (:func:`riser_text`)."""
+
+
+def riser_letters(released: Sequence[bool]) -> str:
+    """Return the letters of the released risers in ``RISER_NAMES`` order ('' for none)."""
+    return ''.join(name for name, on in zip(RISER_NAMES, released, strict=True) if on)
+
+
+def riser_text(released: Sequence[bool]) -> str:
+    """Return the released risers' letters for people: 'AB', or :data:`NO_RISER_TEXT`."""
+    return riser_letters(released) or NO_RISER_TEXT
+
 DEADBAND_M = 30.0 * FT_TO_M
 """Control is disabled within 30 ft = 9.144 m of the plan (paper, p. 3)."""
 
 COMPONENT_THRESHOLD = 0.3
 """A normalized body-error component acts only if its magnitude exceeds 0.3 (eq. 2)."""
 
-GAS_BUDGET_INPUTS = 25
-"""Gas capacity of the prototype: 25 control inputs (paper, PMA section)."""
 
 
 class GuidanceMode(enum.IntEnum):
@@ -104,11 +117,12 @@ class GuidanceParams:
 
     """
 
-    top_radius_m: float = TOP_RADIUS_M
-    ground_radius_m: float = GROUND_RADIUS_M
-    deadband_m: float = DEADBAND_M
-    component_threshold: float = COMPONENT_THRESHOLD
-    budget_inputs: int = GAS_BUDGET_INPUTS
+    top_radius_m: float = field(default=TOP_RADIUS_M, metadata={'min': 0.0, 'max': 10000.0})
+    ground_radius_m: float = field(default=GROUND_RADIUS_M, metadata={'min': 0.0, 'max': 10000.0})
+    deadband_m: float = field(default=DEADBAND_M, metadata={'min': 0.0, 'max': 1000.0})
+    component_threshold: float = field(default=COMPONENT_THRESHOLD,
+                                       metadata={'min': 0.0, 'max': 1.0})
+    budget_inputs: int = field(default=GAS_BUDGET_INPUTS, metadata={'min': 0, 'max': 10000})
     enforce_budget: bool = False
 
     def __post_init__(self) -> None:

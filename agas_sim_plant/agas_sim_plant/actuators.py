@@ -55,7 +55,7 @@ simulated glide ratio, not the force, matches the figure:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -79,6 +79,11 @@ RISER_NAMES: tuple[str, str, str, str] = ('A', 'B', 'C', 'D')
 RISER_DIRECTIONS_BODY: NDArray[np.float64] = np.array(
     [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 RISER_DIRECTIONS_BODY.setflags(write=False)
+
+
+GAS_BUDGET_INPUTS = 25
+"""Gas capacity of the prototype: 25 control inputs (paper, PMA section). The one
+definition of the budget; the guidance's ``budget_inputs`` defaults to it."""
 
 
 @dataclass(frozen=True)
@@ -111,11 +116,11 @@ class ActuatorParams:
 
     """
 
-    glide_increment: float = 0.5
-    tau_on_s: float = 3.3
-    tau_off_s: float = 1.0
-    two_riser_gain: float = 0.8
-    budget_inputs: int = 25
+    glide_increment: float = field(default=0.5, metadata={'min': 0.0, 'max': 5.0})
+    tau_on_s: float = field(default=3.3, metadata={'min': 0.0, 'max': 60.0})
+    tau_off_s: float = field(default=1.0, metadata={'min': 0.0, 'max': 60.0})
+    two_riser_gain: float = field(default=0.8, metadata={'min': 0.0, 'max': 2.0})
+    budget_inputs: int = GAS_BUDGET_INPUTS
     enforce_budget: bool = False
 
     def __post_init__(self) -> None:

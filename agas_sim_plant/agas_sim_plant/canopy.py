@@ -53,11 +53,12 @@ level, more than the 1000 kg payload.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import os
 from pathlib import Path
 
+from agas_sim_plant.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -67,8 +68,6 @@ __all__ = ['C9', 'CANOPIES', 'G12', 'GRAVITY_M_S2', 'CanopyFileError', 'CanopyPa
 #: Standard gravity [m/s^2] (ISO 2533, the value ambiance uses).
 GRAVITY_M_S2: float = 9.80665
 
-#: Feet to metres (exact, international foot).
-FT_TO_M: float = 0.3048
 
 
 @dataclass(frozen=True)
@@ -97,11 +96,11 @@ class CanopyParams:
     """
 
     name: str
-    nominal_diameter_m: float
-    drag_coefficient: float
-    suspended_mass_kg: float
-    profile_diameter_ratio: float
-    apparent_mass_factor: float = 1.0
+    nominal_diameter_m: float = field(metadata={'min': 0.1, 'max': 100.0})
+    drag_coefficient: float = field(metadata={'min': 0.01, 'max': 5.0})
+    suspended_mass_kg: float = field(metadata={'min': 0.1, 'max': 100000.0})
+    profile_diameter_ratio: float = field(metadata={'min': 0.01, 'max': 2.0})
+    apparent_mass_factor: float = field(default=1.0, metadata={'min': 0.0, 'max': 10.0})
 
     def __post_init__(self) -> None:
         """

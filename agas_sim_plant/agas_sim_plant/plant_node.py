@@ -53,10 +53,11 @@ from agas_common.node_support import (
 )
 from agas_msgs.msg import PlantState as PlantStateMsg
 from agas_msgs.msg import RiserCommand
-from agas_sim_plant.actuators import ActuatorParams
+from agas_sim_plant.actuators import ActuatorParams, GAS_BUDGET_INPUTS
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.plant import Plant
+from agas_sim_plant.units import whole_steps
 from agas_sim_plant.wind import load_sounding, SoundingError, WindProfile
 from geometry_msgs.msg import Point, Vector3
 import numpy as np
@@ -83,7 +84,7 @@ class PlantNodeConfig:
     dt_s: float = 0.05
     control_period_s: float = 1.0
     ground_msl_m: float = 150.0
-    budget_inputs: int = 25
+    budget_inputs: int = GAS_BUDGET_INPUTS
     enforce_budget: bool = False
     rate: float = 0.0
     resend_period_s: float = 0.1
@@ -106,8 +107,7 @@ class PlantNodeConfig:
                             abs_tol=1e-3):
             raise ConfigError('parameter control_period_s must be a whole number of '
                               f'nanoseconds, got {self.control_period_s!r}')
-        steps = self.control_period_s / self.dt_s
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        if whole_steps(self.control_period_s, self.dt_s) is None:
             raise ConfigError(f'control_period_s ({self.control_period_s!r}) must be a whole '
                               f'number of dt_s ({self.dt_s!r})')
 

@@ -50,7 +50,7 @@ from agas_common.conventions import (
 from agas_common.dataclass_params import to_mapping
 from agas_common.node_support import stamp_to_ns, StopSignals
 from agas_guidance.batch import sensor_periods, sensor_sample_counts
-from agas_guidance.guidance_law import GuidanceParams, RISER_NAMES
+from agas_guidance.guidance_law import GuidanceParams, riser_letters
 from agas_guidance.laws import format_law_params, law_version
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import draw_scenario, DropScenario
@@ -59,6 +59,7 @@ from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCo
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.wind import write_sounding
 from agas_tools.dds_profile import with_fastdds_profile
+from agas_tools.errors import EXIT_FAILED, EXIT_OK, report, RunFailure
 from agas_tools.processes import (
     acquire_domain_id,
     describe_exit,
@@ -89,9 +90,6 @@ not integrate past a step it has not acknowledged (recorder ``ack_topic``, plant
 ``step_ack_topic``), so a SIGKILLed recorder loses at most one step of sim time."""
 RECORDER_CLOSE_TIMEOUT_S = 15.0
 """Wall time the recorder gets after touchdown to write its last messages and close."""
-
-EXIT_OK = 0
-EXIT_FAILED = 1
 
 
 @dataclass(frozen=True)
@@ -194,10 +192,6 @@ class SitlResult:
         data = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                 for k, v in asdict(self).items()}
         return json.dumps(data, indent=1) + '\n'
-
-
-class SitlFailure(Exception):
-    """The run cannot go on; the message says why (node, exit code, log tail)."""
 
 
 # --------------------------------------------------------------------------- run directory
@@ -375,8 +369,7 @@ def write_plant_params(run: RunDirectory, carp_en_m: tuple[float, float], rate: 
 
 def released_letters(msg: RiserCommand) -> str:
     """Riser command as the letters of the released risers ('' = none, 'AB', ...)."""
-    flags = (msg.release_a, msg.release_b, msg.release_c, msg.release_d)
-    return ''.join(name for name, on in zip(RISER_NAMES, flags) if on)
+    return riser_letters((msg.release_a, msg.release_b, msg.release_c, msg.release_d))
 
 
 class SupervisorNode(Node):
@@ -473,23 +466,23 @@ class SitlSupervisor:
         return proc
 
     def _check_processes(self) -> None:
-        """Raise SitlFailure if any process has exited."""
+        """Raise RunFailure if any process has exited."""
         for proc in self.processes:
             code = proc.poll()
             if code is not None:
                 tail = proc.log_tail(12)
                 indented = '\n'.join('    ' + line for line in tail.splitlines()) or '    (none)'
-                raise SitlFailure(f'node {proc.name} (pid {proc.pid}) died: '
-                                  f'{describe_exit(code)}; last log lines:\n{indented}')
+                raise RunFailure(f'node {proc.name} (pid {proc.pid}) died: '
+                                 f'{describe_exit(code)}; last log lines:\n{indented}')
 
     def _wait(self, condition: Callable[[], bool], executor: Executor,
               timeout_s: float, what: str) -> None:
-        """Spin until condition() holds; SitlFailure if a process dies or on timeout."""
+        """Spin until condition() holds; RunFailure if a process dies or on timeout."""
         deadline = time.monotonic() + timeout_s
         while not condition():
             self._check_processes()
             if time.monotonic() > deadline:
-                raise SitlFailure(f'timed out after {timeout_s:g} s waiting for {what}')
+                raise RunFailure(f'timed out after {timeout_s:g} s waiting for {what}')
             self.stop.spin_once(executor, 0.05)
 
     # -------------------------------------------------------------- the run
@@ -535,9 +528,9 @@ class SitlSupervisor:
                 executor.add_node(node)
                 self._fly(run, env, node, executor, result)
                 result.ok = True
-            except SitlFailure as failure:
+            except RunFailure as failure:
                 result.message = str(failure)
-                print(f'agas sitl: {failure}', file=self.err, flush=True)
+                report('sitl', failure, self.err)
             finally:
                 result.exit_codes = self._stop_everything()
                 if executor is not None:
@@ -614,10 +607,10 @@ class SitlSupervisor:
             now_s = time.monotonic()
             if node.truth is None:
                 if now_s - plant_started_s > startup_s:
-                    raise SitlFailure(f'stalled: no truth from {PLANT.name} '
-                                      f'{startup_s:g} s after its start')
+                    raise RunFailure(f'stalled: no truth from {PLANT.name} '
+                                     f'{startup_s:g} s after its start')
             elif now_s - node.last_step_wall_s > opts.timeout_s:
-                raise SitlFailure(self._stall_message(node))
+                raise RunFailure(self._stall_message(node))
             if now_s >= next_progress_s:
                 next_progress_s = now_s + opts.progress_period_s
                 self._progress(node)

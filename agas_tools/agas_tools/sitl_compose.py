@@ -32,12 +32,8 @@ import time
 import traceback
 from typing import Any, Callable, Mapping
 
-from agas_tools.sitl import (
-    RECORDER_CLOSE_TIMEOUT_S,
-    RECORDER_MODULE,
-    SitlFailure,
-    SitlSupervisor,
-)
+from agas_tools.errors import RunFailure
+from agas_tools.sitl import RECORDER_CLOSE_TIMEOUT_S, RECORDER_MODULE, SitlSupervisor
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -72,7 +68,7 @@ def node_class(module: str) -> type[Node]:
     try:
         name = NODE_CLASSES[module]
     except KeyError:
-        raise SitlFailure(f'cannot compose {module}: not a node module of the graph') from None
+        raise RunFailure(f'cannot compose {module}: not a node module of the graph') from None
     return getattr(importlib.import_module(module), name)
 
 
@@ -97,7 +93,7 @@ def compose_node(cls: type[Node], context: Context, cli_args: list[str]) -> Node
 def ros_arguments(cmd: list[str]) -> tuple[str, list[str]]:
     """Split ``[python, -m, module, --ros-args, ...]`` into the module and its ROS arguments."""
     if len(cmd) < 3 or cmd[1] != '-m' or '--ros-args' not in cmd:
-        raise SitlFailure(f'cannot compose {" ".join(cmd)}: not `python -m module --ros-args`')
+        raise RunFailure(f'cannot compose {" ".join(cmd)}: not `python -m module --ros-args`')
     return cmd[2], cmd[cmd.index('--ros-args'):]
 
 
@@ -105,7 +101,7 @@ class GuardedExecutor:
     """The composed graph's executor: a node's exception in a callback fails the run.
 
     In its own process a node that raises dies and the supervisor names it; here the
-    exception comes out of the spin: it becomes a :class:`SitlFailure` with one line, its
+    exception comes out of the spin: it becomes a :class:`RunFailure` with one line, its
     traceback goes to ``logs/traceback.log``.
     """
 
@@ -117,11 +113,11 @@ class GuardedExecutor:
         """One spin of the executor (see the class docstring)."""
         try:
             self._executor.spin_once(timeout_sec=timeout_sec)
-        except (KeyboardInterrupt, SitlFailure):
+        except (KeyboardInterrupt, RunFailure):
             raise
         except Exception as error:
             self._log_traceback('a node raised')
-            raise SitlFailure(f'a node raised {type(error).__name__}: {error} (traceback in '
+            raise RunFailure(f'a node raised {type(error).__name__}: {error} (traceback in '
                               'logs/traceback.log of the run directory)') from None
 
     def add_node(self, node: Node) -> None:
@@ -188,7 +184,7 @@ class ComposedSupervisor(SitlSupervisor):
             node = compose_node(cls, self._context, cli_args)
         except Exception as error:  # ConfigError, RecorderError, ...: one line
             self._log_traceback(f'node {name} refused to start')
-            raise SitlFailure(f'node {name} refused to start: {error}') from None
+            raise RunFailure(f'node {name} refused to start: {error}') from None
         self._executor.add_node(node)
         composed = ComposedNode(name, node)
         self.composed.append(composed)

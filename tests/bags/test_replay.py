@@ -383,7 +383,7 @@ def test_an_ambiguous_or_wrong_sensor_topic_is_a_one_line_usage_error(tmp_path, 
                           (['--fix-topic', '/gps_a/fix', '--heading-topic', '/battery/voltage',
                             '--pairing', 'stamp'], 'carry no stamp'),
                           (['--fix-topic', '/gps_a/fix', '--plan', str(bag)],
-                           f'--plan {bag}: not a plan file (JSON or YAML text')):
+                           f'--plan: {bag}: not a plan file (JSON or YAML text')):
         code, stdout, stderr = replay_here(capsys, bag, *args)
         assert code == 2 and stdout == '', (args, stdout, stderr)
         assert stderr.startswith('agas replay: ') and message in stderr, (args, stderr)
@@ -456,7 +456,7 @@ def test_a_parameter_override_changes_what_guidance_commands(sitl_drop, tmp_path
 def test_a_parameter_the_node_refuses_is_a_one_line_usage_error(sitl_drop):
     code, stdout, stderr = replay(sitl_drop.bag, '-p', 'component_threshold:=2.0')
     assert code == 2
-    assert stderr.startswith('agas replay: the guidance node refused its parameters: ')
+    assert stderr.startswith('agas replay: error: the guidance node refused its parameters: ')
     assert 'component_threshold' in stderr and 'Traceback' not in stderr + stdout
 
 

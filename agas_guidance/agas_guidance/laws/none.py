@@ -5,10 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 import numpy as np
 
 from .base import BoolArray, Law, make_decision, Observation
-from ..guidance_law import GAS_BUDGET_INPUTS, GuidanceDecision, GuidanceMode
+from ..guidance_law import GuidanceDecision, GuidanceMode
 from ..planner import Plan
 
 

@@ -59,6 +59,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 import numpy as np
 
 from .base import BoolArray, count_inputs, FloatArray, Law, make_decision, Observation
@@ -69,7 +70,7 @@ from .wind_ipp import (
     WindEstimatorParams,
     WindIppState,
 )
-from ..guidance_law import GAS_BUDGET_INPUTS, GuidanceDecision, GuidanceMode
+from ..guidance_law import GuidanceDecision, GuidanceMode
 from ..planner import Plan
 
 

@@ -57,13 +57,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 import numpy as np
 
 from .base import BoolArray, count_inputs, FloatArray, Law, make_decision, Observation
 from ..cone import GROUND_RADIUS_M, TOP_RADIUS_M
 from ..guidance_law import (
     DEADBAND_M,
-    GAS_BUDGET_INPUTS,
     guidance_step,
     GuidanceDecision,
     GuidanceParams,

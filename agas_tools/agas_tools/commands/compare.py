@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
 
-from agas_tools.commands.common import scenario_config, StageBars
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
+from agas_tools.commands.common import (
+    add_force_option,
+    check_output,
+    check_runs,
+    scenario_config,
+    StageBars,
+)
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help='a parameter of one of the laws, e.g. wind_ipp:alpha=0.2 '
                              '(repeatable)')
     parser.add_argument('--no-enforce-budget', action='store_true',
-                        help='do not enforce the 25-input gas budget (default: enforced)')
+                        help=f'do not enforce the {GAS_BUDGET_INPUTS}-input gas budget (default: '
+                             'enforced)')
     parser.add_argument('--config', type=Path, metavar='JSON',
                         help='scenario distributions to override (as agas montecarlo)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
@@ -40,12 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help='fly the chunks on the workers of a running Dask scheduler')
     parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
                         help='drops per chunk on the workers (default 1000)')
+    add_force_option(parser, 'the results in --out')
     parser.set_defaults(func=run)
-
-
-def _error(text: str) -> int:
-    print(f'agas compare: {text}', file=sys.stderr)
-    return 2
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,11 +59,11 @@ def run(args: argparse.Namespace) -> int:
 
     laws = [name.strip() for name in args.laws.split(',') if name.strip()]
     if not laws:
-        return _error('--laws needs at least one law name')
+        raise UsageError('--laws needs at least one law name')
     if len(set(laws)) != len(laws):
-        return _error(f'--laws names a law twice: {args.laws}')
-    if args.runs < 1:
-        return _error('--runs must be >= 1')
+        raise UsageError(f'--laws names a law twice: {args.laws}')
+    check_runs(args.runs)
+    check_output(args.out, '--out', force=args.force, directory=True)
     values: dict[str, dict[str, str]] = {law: {} for law in laws}
     try:
         for text in args.law_param:
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
             engine = engine_from_args(args.workers, args.scheduler)
     except ValueError as exc:
-        return _error(str(exc))
+        raise UsageError(str(exc)) from None
 
     from agas_tools.compare import format_table, run_comparison, write_outputs
 

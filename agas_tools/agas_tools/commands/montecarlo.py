@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import sys
 
-from agas_tools.commands.common import add_study_options, study_from_args
+from agas_tools.commands.common import (
+    add_force_option,
+    add_study_options,
+    check_output,
+    check_runs,
+    study_from_args,
+)
+from agas_tools.errors import UsageError
 from agas_tools.progress import StudyProgress
 
 
@@ -37,6 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
                         help='drops per chunk (default 1000 with --workers / --scheduler; '
                              'alone: chunks in this process, the client memory bounded)')
+    add_force_option(parser, 'the results in --out')
     add_study_options(parser)
     parser.set_defaults(func=run)
 
@@ -45,10 +52,9 @@ def run(args: argparse.Namespace) -> int:
     """Run ``agas montecarlo``."""
     from agas_tools.montecarlo import run_study, write_outputs
 
-    if args.runs < 1:
-        print('agas montecarlo: --runs must be >= 1', file=sys.stderr)
-        return 2
     chunked = (args.workers, args.scheduler, args.chunk_size) != (None, None, None)
+    check_runs(args.runs, chunked=chunked)
+    check_output(args.out, '--out', force=args.force, directory=True)
     if chunked:
         return run_chunked(args)
     progress = StudyProgress('agas montecarlo', quiet=args.quiet, silent=args.no_progress)
@@ -60,8 +66,7 @@ def run(args: argparse.Namespace) -> int:
                               guidance=config.guidance, progress=progress,
                               models=config.models)
         except ValueError as exc:
-            print(f'agas montecarlo: {exc}', file=sys.stderr)
-            return 2
+            raise UsageError(str(exc)) from None
         files = write_outputs(study, args.out, progress=progress)
     finally:
         progress.close()
@@ -108,8 +113,7 @@ def run_chunked(args: argparse.Namespace) -> int:
         get_law(spec.law).make_params(spec.law_params, spec.guidance)
         engine = engine_from_args(args.workers, args.scheduler)
     except (ValueError, EngineError) as exc:
-        print(f'agas montecarlo: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     progress = StudyProgress('agas montecarlo', quiet=args.quiet, silent=args.no_progress)
     try:
         with engine:

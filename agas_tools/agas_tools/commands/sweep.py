@@ -6,7 +6,14 @@ import argparse
 from pathlib import Path
 import sys
 
-from agas_tools.commands.common import add_config_options, study_from_args
+from agas_tools.commands.common import (
+    add_config_options,
+    add_force_option,
+    check_output,
+    check_runs,
+    study_from_args,
+)
+from agas_tools.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help='fly the chunks on the workers of a running Dask scheduler')
     parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
                         help='drops per chunk on the workers (default 1000)')
+    add_force_option(parser, 'the results in --out')
     add_config_options(parser)
     parser.set_defaults(func=run)
 
@@ -50,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         check_seed(args.seed)
-        if args.runs < 1:
-            raise ValueError('--runs must be >= 1')
+        check_runs(args.runs)
+        check_output(args.out, '--out', force=args.force, directory=True)
         if args.bootstrap < 100:
             raise ValueError('--bootstrap must be >= 100')
         base = study_from_args(args)
@@ -65,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
             engine = engine_from_args(args.workers, args.scheduler)
     except ValueError as exc:
-        print(f'agas sweep: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     keys = [v.key for v in varies]
     bar = None
     if not args.no_progress:
@@ -85,8 +92,7 @@ def run(args: argparse.Namespace) -> int:
                           bootstrap_seed=boot_seed, progress=progress, engine=engine,
                           chunk_drops=args.chunk_size)
     except ValueError as exc:
-        print(f'agas sweep: {exc}', file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()

@@ -1,52 +1,6 @@
-"""Replay a bag's sensor streams to a fresh guidance node and record what it commands.
+"""The replay itself: a fresh guidance node in its own domain.
 
-``agas replay FILE`` (:mod:`agas_tools.commands.replay`) calls :func:`run_replay`:
-
-1. :func:`load_replay_input` reads the GPS fixes, compass headings and plans of the bag
-   (the CDR bytes as recorded, in log-time order) and the recorded riser commands. The
-   fix and heading topics are the graph's, or a flight's driver topics
-   (:func:`sensor_topics`); the heading may be a QuaternionStamped, an Imu or a Float64
-   (the node's ``heading_source`` follows it).
-2. A fresh ``python -m agas_guidance.guidance_node`` on an isolated ROS domain, with its
-   defaults (``agas_guidance/config/guidance_controller.yaml``), ``use_sim_time``, the
-   pairing's ``lockstep`` value, ``sensor_qos: reliable`` and the user's overrides.
-3. The replay runs on the bag's own clock: before a message logged at ``t`` it publishes
-   ``/clock = t`` (in lockstep the guidance checks its inputs against their stamps, on
-   hardware against its clock: see the pairings below). The plan goes
-   first (transient local; a ``--plan`` file replaces the bag's), then every fix and
-   heading in log-time order (ties in file order), each as the bytes recorded.
-4. Lockstep pacing: after each fix the replay waits for the riser command and the status
-   stamped with that fix before it sends anything else, so the node decides exactly one
-   fix at a time, as fast as it answers, and the same bag gives the same commands.
-
-Pairing of fix and heading (``--pairing``):
-
-* ``stamp`` (``lockstep: true``), for a recording of the lockstep graph (``agas sitl``):
-  the node decides a fix stamped ``t`` with the heading stamped ``t``; the replay waits
-  for the command once both were sent, in whichever order the bag has them (the node
-  decides its buffered fixes in stamp order, so one still missing its heading holds the
-  later ones back, and so does the replay).
-* ``latest`` (``lockstep: false``), for a flight's sensor streams (headings at their own
-  times): the node decides each fix on arrival with the latest heading it has taken and
-  checks stamps against its own clock, and its stale-fix timer reports gaps in the fix
-  stream. So the replay makes sure the node has taken everything sent before each fix
-  and after each clock tick (every reliable reader acknowledged it, then a
-  parameter-service round trip to the node: its executor takes ready subscriptions and
-  timers before services): the heading a fix is paired with is the last one logged
-  before it in the bag, the node's clock is the fix's log time, and a stale-fix report
-  comes at the tick that made it due; the same bag gives the same commands and statuses
-  at the same log times. The decision of a fix is the first status after it that is not
-  a stale-fix report of the timer. Each decision's status names the heading used; should
-  one have used another (seen about once in 60 replays on two loaded cores before ticks
-  were synchronized too), the replay starts again from the beginning with a fresh node,
-  up to :data:`MAX_ATTEMPTS` times.
-* ``auto``: ``stamp`` if the bag holds recorded riser commands, else ``latest``.
-
-``--check`` compares the replayed commands with the recorded ones message for message
-(stamp, releases, inputs used and remaining). A lockstep recording may hold a step the
-plant re-sent until the graph heard it (a fix and heading repeated with the same stamp,
-e.g. step 0 before the guidance's start-up gate opened): it is sent once, and a command
-repeated for it (same stamp, same command) counts once on both sides.
+The bag's clock, plan and sensor messages are sent one fix at a time, the answers collected.
 """
 
 from __future__ import annotations
@@ -57,17 +11,15 @@ import json
 import math
 import os
 from pathlib import Path
-import re
 import shutil
 import signal
 import sys
 import tempfile
 import time
-from typing import Any, Callable, IO, Mapping, Sequence
+from typing import Any, Callable, IO, Mapping
 
 from agas_common.conventions import (
     listening_qos,
-    NAMESPACE,
     QOS_CLOCK,
     QOS_COMMAND,
     QOS_LOCKSTEP,
@@ -81,30 +33,14 @@ from agas_common.conventions import (
     TOPIC_STATUS,
 )
 from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns, StopSignals
-from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_tools.bag import (
-    BagReadError,
     BagWriter,
-    DAMAGE_ERRORS,
-    definition_difference,
-    directory_type_hashes,
-    find_graph_topics,
-    format_time,
-    message_definition,
-    MessageDefinitionError,
-    normalize_type_name,
-    parse_definition,
-    parse_run_metadata,
     qos_to_dict,
-    RecordStream,
-    resolve_bag_file,
-    RUN_METADATA_NAME,
-    summarize,
-    type_description_hash,
 )
 from agas_tools.dds_profile import with_fastdds_profile
+from agas_tools.errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, report, RunFailure, UsageError
 from agas_tools.processes import (
     acquire_domain_id,
     DomainLease,
@@ -112,8 +48,32 @@ from agas_tools.processes import (
     ManagedProcess,
     ros_environ,
 )
-from mcap.reader import SeekingReader
-from mcap.records import Message
+from agas_tools.replay.compare import (
+    collapse_repeats,
+    command_table,
+    CommandDifference,
+    CommandFields,
+    compare_commands,
+    fault_counts,
+    FIX_CONTENT_FAULTS,
+    format_stamp,
+    HEADING_FAULTS,
+    MODE_NAMES,
+    release_counts,
+)
+from agas_tools.replay.inputs import (
+    choose_pairing,
+    HEADING_TYPE_NAMES,
+    load_replay_input,
+    ReplayInput,
+)
+from agas_tools.replay.params import (
+    guidance_config_file,
+    guidance_defaults,
+    GUIDANCE_MODULE,
+    GUIDANCE_NAME,
+    guidance_parameters,
+)
 from rcl_interfaces.srv import GetParameters
 import rclpy
 from rclpy.context import Context
@@ -127,525 +87,25 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import NavSatFix
 import yaml
 
-GUIDANCE_MODULE = 'agas_guidance.guidance_node'
-GUIDANCE_NAME = 'guidance_controller'
-GUIDANCE_PACKAGE = 'agas_guidance'
-GUIDANCE_CONFIG = 'config/guidance_controller.yaml'
 REPLAY_NODE_NAME = 'bag_replay'
+
 
 MAX_ATTEMPTS = 3
 """Replays of a bag whose fix and heading the node took out of order (latest pairing)."""
 SLOW_ACK_S = 2.0
 """An acknowledgement slower than this, s, means the Fast DDS profile is not in effect."""
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
 
-FIX_CONTENT_FAULTS = (GuidanceStatus.FAULT_NO_FIX | GuidanceStatus.FAULT_INVALID_FIX
-                      | GuidanceStatus.FAULT_FIX_JUMP | GuidanceStatus.FAULT_STAMP_ORDER)
-"""Faults of a fix message itself (a decision on a stale stream carries one of them)."""
-HEADING_FAULTS = GuidanceStatus.FAULT_NO_HEADING | GuidanceStatus.FAULT_STAMP_ORDER
-"""A decision with one of these may not use the heading it was paired with, by design."""
-MODE_NAMES = {int(getattr(GuidanceStatus, n)): n[len('MODE_'):].lower().replace('_', ' ')
-              for n in dir(GuidanceStatus) if n.startswith('MODE_')}
-FAULT_NAMES = {int(getattr(GuidanceStatus, n)): n[len('FAULT_'):].lower().replace('_', ' ')
-               for n in dir(GuidanceStatus) if n.startswith('FAULT_') and n != 'FAULT_NONE'}
 
 #: Subscription profile for the node's answers: reliable, deep enough for any burst.
 QOS_ANSWERS = listening_qos(QOS_COMMAND)
 
-_MESSAGE_TYPES: dict[str, Any] = {
-    TOPIC_FIX: NavSatFix, TOPIC_HEADING: HEADING_MESSAGES['quaternion'],
-    TOPIC_PLAN: PlannedTrajectory, TOPIC_RISER_COMMAND: RiserCommand,
-}
-"""Message type of each replayed relative topic (the heading's depends on the bag)."""
 
-FIX_TYPE_NAME = 'sensor_msgs/msg/NavSatFix'
-HEADING_TYPE_NAMES = {'quaternion': 'geometry_msgs/msg/QuaternionStamped',
-                      'imu': 'sensor_msgs/msg/Imu', 'compass_hdg': 'std_msgs/msg/Float64'}
-"""Bag type name of each heading form the guidance takes (its ``heading_source``)."""
-HEADING_SOURCES_BY_TYPE = {name: source for source, name in HEADING_TYPE_NAMES.items()}
-
-
-class ReplayError(Exception):
-    """A user mistake or an unusable input (exit code 2); the message says which."""
-
-
-class ReplayFailure(Exception):
-    """The replay could not finish (the node died or stopped answering; exit code 1)."""
-
-
-class ForeignGraph(ReplayFailure):
+class ForeignGraph(RunFailure):
     """Another node (say, one left over from a killed run) answers on the replay's domain."""
 
 
-class PairingRace(ReplayFailure):
+class PairingRace(RunFailure):
     """The node decided a fix before it took the heading sent ahead of it (latest pairing)."""
-
-
-# --------------------------------------------------------------------------- the input
-
-
-@dataclass(frozen=True)
-class BagRecord:
-    """One recorded message: its CDR bytes as recorded and the decoded message."""
-
-    relative: str
-    log_time_ns: int
-    data: bytes
-    message: Any
-
-    @property
-    def stamp_ns(self) -> int:
-        """Header stamp, ns (the log time for a message without header: Float64 headings)."""
-        header = getattr(self.message, 'header', None)
-        return stamp_to_ns(header.stamp) if header is not None else self.log_time_ns
-
-
-@dataclass
-class ReplayInput:
-    """What a replay needs of a bag.
-
-    Attributes:
-        path: the bag.
-        namespace: the graph namespace of its topics (``/agas``).
-        topics: relative graph topic -> topic in the bag.
-        sensors: fixes, headings and plans in log-time order.
-        commands: the recorded riser commands in log-time order.
-        run: the ``agas_run`` metadata (decoded).
-        note: what was noticed while reading (a damaged file), or ''.
-        heading_source: the form of the headings (the guidance's ``heading_source``).
-    """
-
-    path: Path
-    namespace: str
-    topics: dict[str, str]
-    sensors: list[BagRecord]
-    commands: list[BagRecord]
-    run: dict[str, Any]
-    note: str = ''
-    heading_source: str = 'quaternion'
-
-    def of(self, relative: str) -> list[BagRecord]:
-        """Return the sensor records of one relative topic."""
-        return [r for r in self.sensors if r.relative == relative]
-
-    @property
-    def has_commands(self) -> bool:
-        """Tell whether the bag holds recorded riser commands (a recording of the graph)."""
-        return TOPIC_RISER_COMMAND in self.topics
-
-
-def _check_schema(topic: str, type_name: str, schema_text: str, encoding: str = 'ros2msg',
-                  recorded_hash: str = '') -> None:
-    """Refuse a topic whose recorded definition means something else than the installed one.
-
-    Whoever wrote the bag (``ros2 bag record``, rosbags, Foxglove, mcap), the texts may
-    differ in comments, layout, dependency order and the form of type names. Where the bag
-    records the type's RIHS01 hash (channel metadata ``topic_type_hash``, or the directory's
-    ``metadata.yaml``) an equal hash accepts it; otherwise both definitions are parsed
-    (rosbags' parser) and compared field by field, and the first differing field is named.
-    """
-    name = normalize_type_name(type_name)
-    try:
-        installed_text = message_definition(name)
-    except MessageDefinitionError as exc:
-        raise ReplayError(f'{type_name} is not installed: {exc}') from None
-    installed_hash = type_description_hash(name)
-    if recorded_hash and installed_hash and recorded_hash == installed_hash:
-        return
-    try:
-        recorded = parse_definition(name, schema_text, encoding)
-    except ValueError as exc:
-        raise ReplayError(f"{topic}: the bag's definition cannot be read ({exc})") from None
-    difference = definition_difference(name, recorded, parse_definition(name, installed_text))
-    if difference is None and recorded_hash and installed_hash:
-        difference = f'type hash: recorded {recorded_hash}, installed {installed_hash}'
-    if difference is not None:
-        raise ReplayError(f"{topic}: the bag's {name} differs from the installed one "
-                          f'({difference}); it cannot be replayed as recorded')
-
-
-def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None,
-                      fix_topic: str | None = None, heading_topic: str | None = None
-                      ) -> ReplayInput:
-    """Read the fixes, headings, plans and riser commands of a bag.
-
-    Args:
-        path: the ``.mcap`` bag (complete, or without summary: read up to its damage).
-        namespace: the graph namespace in the bag; None: found from the topics.
-        fix_topic: the bag's NavSatFix topic (None: the graph's, else the only one).
-        heading_topic: the bag's heading topic, of any form in
-            :data:`HEADING_SOURCES_BY_TYPE` (None: see :func:`sensor_topics`).
-
-    Raises:
-        ReplayError: if the file is unreadable, holds no fixes, or was recorded with
-            other message definitions.
-    """
-    try:
-        hashes = directory_type_hashes(path)
-        path = resolve_bag_file(path)
-        info = summarize(path)
-    except BagReadError as exc:
-        raise ReplayError(str(exc)) from None
-    bag_topics = {t.name: t.type_name for t in info.topics}
-    names = find_graph_topics(bag_topics, namespace)
-    heading_source = sensor_topics(path, bag_topics, names, namespace, fix_topic,
-                                   heading_topic)
-    fix_name = names[TOPIC_FIX]
-    graph_ns = (fix_name[:-len('/' + TOPIC_FIX)] or '/') if fix_name.endswith(
-        '/' + TOPIC_FIX) else (namespace or NAMESPACE)
-    types = {**_MESSAGE_TYPES, TOPIC_HEADING: HEADING_MESSAGES[heading_source]}
-    wanted = {names[r]: r for r in types if r in names}
-    records: list[BagRecord] = []
-    checked: set[int] = set()
-    note = ''
-    try:
-        if info.indexed:
-            with open(path, 'rb') as stream:
-                reader = SeekingReader(stream)
-                for schema, channel, message in reader.iter_messages(
-                        topics=sorted(wanted), log_time_order=True):
-                    relative = wanted[channel.topic]
-                    records.append(_record(relative, types[relative], message, schema,
-                                           channel, checked, hashes))
-        else:
-            raw = RecordStream(path)
-            for item in raw:
-                if not isinstance(item, Message):
-                    continue
-                channel = raw.bag.channels.get(item.channel_id)
-                if channel is None or channel.topic not in wanted:
-                    continue
-                relative = wanted[channel.topic]
-                records.append(_record(relative, types[relative], item,
-                                       raw.bag.schemas.get(channel.schema_id), channel,
-                                       checked, hashes))
-            records.sort(key=lambda r: r.log_time_ns)
-            note = f'{path} is incomplete ({raw.bag.error}); replaying what was read'
-    except DAMAGE_ERRORS + (OSError,) as exc:
-        raise ReplayError(f'{path}: cannot read: {exc} (a damaged bag: agas bag recover '
-                          f'{path} OUT.mcap keeps what is intact)') from None
-    run = parse_run_metadata(info.metadata.get(RUN_METADATA_NAME, {}))
-    return ReplayInput(path, graph_ns, names,
-                       [r for r in records if r.relative != TOPIC_RISER_COMMAND],
-                       [r for r in records if r.relative == TOPIC_RISER_COMMAND], run, note,
-                       heading_source)
-
-
-def sensor_topics(path: Path, bag_topics: Mapping[str, str], names: dict[str, str],
-                  namespace: str | None, fix_topic: str | None, heading_topic: str | None
-                  ) -> str:
-    """Choose the fix and heading topics of a bag (into ``names``); return the heading form.
-
-    The GPS: ``fix_topic``, else the graph's, else the bag's only NavSatFix topic. The
-    compass: ``heading_topic``, else the graph's, else the bag's only QuaternionStamped or
-    Imu topic, or a Float64 topic whose name ends in ``compass_hdg`` (MAVROS); a bag
-    without one is replayed without headings (the node reports "no heading").
-
-    Raises:
-        ReplayError: a named topic missing or of the wrong type, no fix topic, or several
-            candidates and none named.
-    """
-    def listed(topics: Sequence[str]) -> str:
-        return ', '.join(f'{t} ({bag_topics[t]})' for t in topics) or 'none'
-
-    fixes = sorted(t for t, ty in bag_topics.items() if ty == FIX_TYPE_NAME)
-    if fix_topic is not None:
-        if bag_topics.get(fix_topic) != FIX_TYPE_NAME:
-            raise ReplayError(f'--fix-topic {fix_topic}: not a {FIX_TYPE_NAME} topic of '
-                              f'{path} (its NavSatFix topics: {", ".join(fixes) or "none"})')
-        names[TOPIC_FIX] = fix_topic
-    elif TOPIC_FIX not in names:
-        if not fixes:
-            where = qualified(TOPIC_FIX, namespace or NAMESPACE)
-            raise ReplayError(f'{path}: no GPS fixes in the bag ({FIX_TYPE_NAME} on '
-                              f'{where} or */{TOPIC_FIX}, or any one NavSatFix topic)')
-        if len(fixes) > 1:
-            raise ReplayError(f'{path} has several NavSatFix topics ({", ".join(fixes)}); '
-                              'choose one with --fix-topic')
-        names[TOPIC_FIX] = fixes[0]
-    if heading_topic is not None:
-        if bag_topics.get(heading_topic) not in HEADING_SOURCES_BY_TYPE:
-            kinds = [t for t, ty in bag_topics.items() if ty in HEADING_SOURCES_BY_TYPE]
-            raise ReplayError(f'--heading-topic {heading_topic}: not a heading topic of '
-                              f'{path} (one of {", ".join(HEADING_SOURCES_BY_TYPE)}; the bag '
-                              f'has: {listed(sorted(kinds))})')
-        names[TOPIC_HEADING] = heading_topic
-    elif TOPIC_HEADING not in names:
-        mavros_hdg = HEADING_TYPE_NAMES['compass_hdg']
-        headings = sorted(t for t, ty in bag_topics.items()
-                          if HEADING_SOURCES_BY_TYPE.get(ty) in ('quaternion', 'imu')
-                          or (ty == mavros_hdg and t.endswith('compass_hdg')))
-        if len(headings) > 1:
-            raise ReplayError(f'{path} has several heading topics ({listed(headings)}); '
-                              'choose one with --heading-topic')
-        if headings:
-            names[TOPIC_HEADING] = headings[0]
-    if TOPIC_HEADING not in names:
-        return 'quaternion'
-    return HEADING_SOURCES_BY_TYPE[bag_topics[names[TOPIC_HEADING]]]
-
-
-def _record(relative: str, msg_type: Any, message: Message, schema: Any, channel: Any,
-            checked: set[int], hashes: Mapping[str, str] | None = None) -> BagRecord:
-    """Decode one raw message of a graph topic (its schema checked once per channel).
-
-    ``hashes``: topic -> recorded type hash of a bag directory's metadata.yaml.
-    """
-    if channel.id not in checked:
-        if schema is None:
-            raise ReplayError(f'{channel.topic}: the bag has no schema for this channel')
-        recorded_hash = (dict(channel.metadata).get('topic_type_hash', '')
-                         or (hashes or {}).get(channel.topic, ''))
-        _check_schema(channel.topic, schema.name, schema.data.decode('utf-8', 'replace'),
-                      schema.encoding, recorded_hash)
-        checked.add(channel.id)
-    try:
-        decoded = deserialize_message(bytes(message.data), msg_type)
-    except Exception as exc:  # rclpy raises plain exceptions for bad CDR
-        raise ReplayError(f'{channel.topic}: message at log time {message.log_time} does '
-                          f'not decode: {exc}') from None
-    return BagRecord(relative, int(message.log_time), bytes(message.data), decoded)
-
-
-def choose_pairing(requested: str, has_commands: bool, heading_source: str = 'quaternion'
-                   ) -> tuple[str, str]:
-    """Resolve ``--pairing`` to 'stamp' or 'latest'; return it with the reason.
-
-    Raises:
-        ReplayError: for ``stamp`` with Float64 headings (they carry no stamp).
-    """
-    unstamped = heading_source == 'compass_hdg'
-    if requested == 'stamp':
-        if unstamped:
-            raise ReplayError('--pairing stamp: the std_msgs/Float64 headings of the bag carry '
-                              'no stamp to pair a fix with; use --pairing latest')
-        return 'stamp', 'as asked (--pairing stamp)'
-    if requested == 'latest':
-        return 'latest', 'as asked (--pairing latest)'
-    if unstamped:
-        return 'latest', ('the headings (std_msgs/Float64) carry no stamp: each fix with '
-                          'the latest heading, as in flight')
-    if has_commands:
-        return 'stamp', ('the bag holds recorded riser commands (a lockstep graph '
-                         'recording): each fix with the heading of its stamp')
-    return 'latest', ('the bag holds only sensor streams: each fix with the latest '
-                      'heading, as in flight')
-
-
-# --------------------------------------------------------------------------- parameters
-
-
-def guidance_config_file() -> Path:
-    """Find the guidance node's default parameter file (installed share, else source tree).
-
-    Raises:
-        ReplayError: if neither exists.
-    """
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory(GUIDANCE_PACKAGE)) / GUIDANCE_CONFIG
-        if path.is_file():
-            return path
-    except (ImportError, LookupError, ValueError):
-        pass
-    source = Path(__file__).resolve().parents[2] / GUIDANCE_PACKAGE / GUIDANCE_CONFIG
-    if source.is_file():
-        return source
-    raise ReplayError(f'cannot find {GUIDANCE_PACKAGE}/{GUIDANCE_CONFIG}: source '
-                      'scripts/env.sh (or run bash scripts/setup.sh)')
-
-
-def guidance_defaults(config_file: Path) -> dict[str, Any]:
-    """Read the ``ros__parameters`` of the guidance node's parameter file."""
-    try:
-        data = yaml.safe_load(config_file.read_text(encoding='utf-8')) or {}
-        return dict(next(iter(data.values()))['ros__parameters'])
-    except (OSError, yaml.YAMLError, StopIteration, KeyError, TypeError, AttributeError):
-        raise ReplayError(f'{config_file}: not a ROS parameter file') from None
-
-
-_PARAM_RE = re.compile(r'^([A-Za-z_][A-Za-z0-9_.]*):?=(.*)$')
-
-
-def parse_parameter(text: str) -> tuple[str, Any]:
-    """Parse ``NAME:=VALUE`` (or ``NAME=VALUE``); the value is read as YAML, as ROS does.
-
-    Raises:
-        ReplayError: if the text is not of that form.
-    """
-    match = _PARAM_RE.match(text.strip())
-    if match is None:
-        raise ReplayError(f'--param {text!r}: expected NAME:=VALUE, e.g. enforce_budget:=true')
-    name, value_text = match.groups()
-    try:
-        value = yaml.safe_load(value_text) if value_text.strip() else ''
-    except yaml.YAMLError:
-        value = value_text
-    return name, value
-
-
-REPLAY_PARAMETERS = {
-    'sensor_qos': 'reliable',    # nothing the replay sends may be dropped
-    'use_sim_time': True,        # the bag's clock
-    'checkpoint_file': '',       # a fresh node: neither resume from nor write a checkpoint
-    'wait_for_subscribers': 0,   # the replay is the only command subscriber
-}
-"""What the replay sets on its guidance node besides ``lockstep`` (overrides still win)."""
-
-_NOT_FROM_THE_RUN = set(REPLAY_PARAMETERS) | {'lockstep', 'fix_topic', 'heading_source',
-                                              'heading_topic'}
-
-
-def guidance_parameters(pairing: str, defaults: Mapping[str, Any], run: Mapping[str, Any],
-                        overrides: Mapping[str, Any], heading_source: str = 'quaternion'
-                        ) -> dict[str, Any]:
-    """Return the parameters of the replay's guidance node, on top of its parameter file.
-
-    Precedence, lowest first: the bag's ``agas_run`` ``guidance_parameters`` (the
-    guidance-law and data-check values the recording was made with, when the recorder
-    was told them), the pairing (``lockstep``) with :data:`REPLAY_PARAMETERS` and the
-    heading form (``heading_source``, on the graph's heading topic), then ``overrides``.
-
-    Raises:
-        ReplayError: if an override names a parameter the node does not have.
-    """
-    known = set(defaults) | {'use_sim_time'}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise ReplayError(f'unknown guidance parameter(s) {unknown}; the node has: '
-                          f'{", ".join(sorted(known))}')
-    params: dict[str, Any] = {}
-    recorded = run.get('guidance_parameters')
-    if isinstance(recorded, Mapping):
-        params.update({k: v for k, v in recorded.items()
-                       if k in defaults and k not in _NOT_FROM_THE_RUN})
-    params.update(lockstep=pairing == 'stamp', **REPLAY_PARAMETERS)
-    # The replay sends the bag's headings, whatever their form, on the graph's topic.
-    params.update(heading_source=heading_source, heading_topic=TOPIC_HEADING)
-    params.update(overrides)
-    return params
-
-
-# --------------------------------------------------------------------------- commands
-
-
-def format_stamp(stamp_ns: int) -> str:
-    """Format a stamp: seconds for sim time, a UTC date and time for wall-clock stamps."""
-    return format_time(stamp_ns, sim_suffix='')
-
-
-@dataclass(frozen=True)
-class CommandFields:
-    """The fields of a RiserCommand that --check compares."""
-
-    stamp_ns: int
-    release: tuple[bool, bool, bool, bool]
-    inputs_used: int
-    inputs_remaining: int
-
-    @classmethod
-    def of(cls, msg: RiserCommand) -> CommandFields:
-        """Fields of a message."""
-        return cls(stamp_to_ns(msg.header.stamp),
-                   (bool(msg.release_a), bool(msg.release_b), bool(msg.release_c),
-                    bool(msg.release_d)),
-                   int(msg.inputs_used), int(msg.inputs_remaining))
-
-    @property
-    def letters(self) -> str:
-        """Give the released risers' letters, '-' for none."""
-        return ''.join(n for n, on in zip(RISER_NAMES, self.release) if on) or '-'
-
-    def __str__(self) -> str:
-        return (f't {format_stamp(self.stamp_ns)}  released {self.letters:<2}  inputs_used '
-                f'{self.inputs_used}  inputs_remaining {self.inputs_remaining}')
-
-
-@dataclass(frozen=True)
-class CommandDifference:
-    """One position of the command sequences where recorded and replayed differ."""
-
-    index: int
-    recorded: CommandFields | None
-    replayed: CommandFields | None
-
-    def lines(self) -> list[str]:
-        """Describe the difference in three lines."""
-        stamp = (self.recorded or self.replayed)
-        assert stamp is not None
-        return [f'first difference: command #{self.index + 1} (stamp '
-                f'{format_stamp(stamp.stamp_ns)})',
-                f'  recorded:  {self.recorded if self.recorded else "(none)"}',
-                f'  replayed:  {self.replayed if self.replayed else "(none)"}']
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form."""
-        def one(c: CommandFields | None) -> dict[str, Any] | None:
-            return None if c is None else {**asdict(c), 'release': list(c.release)}
-        return {'index': self.index, 'recorded': one(self.recorded),
-                'replayed': one(self.replayed)}
-
-
-def collapse_repeats(commands: Sequence[CommandFields]) -> list[CommandFields]:
-    """Drop each command equal to the one before it (the answer to a re-sent step)."""
-    return [c for i, c in enumerate(commands) if i == 0 or c != commands[i - 1]]
-
-
-def compare_commands(recorded: Sequence[CommandFields], replayed: Sequence[CommandFields]
-                     ) -> list[CommandDifference]:
-    """Compare two command sequences position by position (a missing one is a difference)."""
-    differences = []
-    for index in range(max(len(recorded), len(replayed))):
-        a = recorded[index] if index < len(recorded) else None
-        b = replayed[index] if index < len(replayed) else None
-        if a != b:
-            differences.append(CommandDifference(index, a, b))
-    return differences
-
-
-def _counts(counter: Counter[str]) -> str:
-    return ' | '.join(f'{name} {count}' for name, count in counter.most_common()) or '-'
-
-
-def release_counts(commands: Sequence[CommandFields]) -> Counter[str]:
-    """How often each set of risers was commanded released ('none' for none)."""
-    return Counter('none' if c.letters == '-' else c.letters for c in commands)
-
-
-def fault_counts(statuses: Sequence[GuidanceStatus]) -> Counter[str]:
-    """In how many statuses each fault bit was set."""
-    faults: Counter[str] = Counter()
-    for status in statuses:
-        for bit, name in FAULT_NAMES.items():
-            if int(status.faults) & bit:
-                faults[name] += 1
-    return faults
-
-
-def command_table(commands: Sequence[CommandFields], statuses: Sequence[GuidanceStatus]
-                  ) -> list[str]:
-    """Summarize what the node commanded: commands, releases, inputs, modes, faults."""
-    lines = []
-    if commands:
-        lines.append(f'  commands   {len(commands)}, t {format_stamp(commands[0].stamp_ns)} .. '
-                     f'{format_stamp(commands[-1].stamp_ns)}')
-        lines.append(f'  releases   {_counts(release_counts(commands))}')
-        last = commands[-1]
-        budget = ('budget not enforced' if last.inputs_remaining < 0
-                  else f'{last.inputs_remaining} left in the budget')
-        lines.append(f'  inputs     {last.inputs_used} used ({budget})')
-    else:
-        lines.append('  commands   0')
-    modes = Counter(MODE_NAMES.get(int(s.mode), f'mode {s.mode}') for s in statuses)
-    lines.append(f'  modes      {_counts(modes)}  ({len(statuses)} statuses)')
-    faults = fault_counts(statuses)
-    lines.append(f'  faults     {_counts(faults) if faults else "none"}')
-    return lines
-
-
-# --------------------------------------------------------------------------- the run
 
 
 @dataclass(frozen=True)
@@ -810,10 +270,10 @@ class Replayer:
         if data.note:
             self.say(f'note: {data.note}')
         if opts.check and not data.has_commands:
-            raise ReplayError(f'--check: {opts.bag} holds no recorded riser commands '
-                              f'({qualified(TOPIC_RISER_COMMAND, data.namespace)}), so '
-                              'there is nothing to compare against; replay it without '
-                              '--check to see what guidance would have commanded')
+            raise UsageError(f'--check: {opts.bag} holds no recorded riser commands '
+                             f'({qualified(TOPIC_RISER_COMMAND, data.namespace)}), so '
+                             'there is nothing to compare against; replay it without '
+                             '--check to see what guidance would have commanded')
         self.pairing, reason = choose_pairing(opts.pairing, data.has_commands,
                                               data.heading_source)
         plan_msg = None
@@ -822,21 +282,18 @@ class Replayer:
             try:
                 record = read_plan_file(opts.plan_file)
             except OSError as exc:
-                raise ReplayError(f'--plan {opts.plan_file}: cannot read: '
-                                  f'{exc.strerror}') from None
-            except UnicodeDecodeError:
-                raise ReplayError(f'--plan {opts.plan_file}: not a plan file (JSON or YAML '
-                                  'text, as the planner node writes)') from None
+                raise UsageError(f'--plan {opts.plan_file}: cannot read: '
+                                 f'{exc.strerror}') from None
             except ValueError as exc:
-                raise ReplayError(f'--plan: {exc}') from None
+                raise UsageError(f'--plan: {exc}') from None
             first_ns = data.sensors[0].log_time_ns if data.sensors else 0
             plan_msg = record.to_msg(stamp=ns_to_stamp(max(0, first_ns)))
             if data.of(TOPIC_PLAN):
                 self.say(f"note: using the plan of {opts.plan_file}, not the bag's")
         elif not data.of(TOPIC_PLAN):
-            raise ReplayError(f'{opts.bag} holds no plan '
-                              f'({qualified(TOPIC_PLAN, data.namespace)}); give one with '
-                              '--plan FILE (a plan JSON/YAML as the planner node writes)')
+            raise UsageError(f'{opts.bag} holds no plan '
+                             f'({qualified(TOPIC_PLAN, data.namespace)}); give one with '
+                             '--plan FILE (a plan JSON/YAML as the planner node writes)')
         params = guidance_parameters(self.pairing, guidance_defaults(guidance_config_file()),
                                      data.run, opts.parameters, data.heading_source)
         result.pairing, result.pairing_reason, result.parameters = self.pairing, reason, params
@@ -881,20 +338,20 @@ class Replayer:
         tail = self.guidance.log_tail(8)
         if code == EXIT_CONFIG_ERROR:
             last = tail.splitlines()[-1] if tail else 'refused to start'
-            raise ReplayError(f'the guidance node refused its parameters: {last}')
+            raise UsageError(f'the guidance node refused its parameters: {last}')
         indented = '\n'.join('    ' + line for line in tail.splitlines()) or '    (none)'
-        raise ReplayFailure(f'the guidance node (pid {self.guidance.pid}) exited with code '
-                            f'{code}; last log lines:\n{indented}')
+        raise RunFailure(f'the guidance node (pid {self.guidance.pid}) exited with code '
+                         f'{code}; last log lines:\n{indented}')
 
     def _wait(self, condition: Callable[[], bool], what: str) -> None:
-        """Spin until condition() holds; ReplayFailure if the node dies or on timeout."""
+        """Spin until condition() holds; RunFailure if the node dies or on timeout."""
         assert self.executor is not None
         deadline = time.monotonic() + self.options.timeout_s
         while not condition():
             self._check_guidance()
             if time.monotonic() > deadline:
-                raise ReplayFailure(f'timed out after {self.options.timeout_s:g} s waiting '
-                                    f'for {what}')
+                raise RunFailure(f'timed out after {self.options.timeout_s:g} s waiting '
+                                 f'for {what}')
             self.stop.spin_once(self.executor, 0.05)
 
     # -------------------------------------------------------------- output bag
@@ -910,9 +367,9 @@ class Replayer:
         try:
             self.writer = BagWriter(opts.out, run=metadata, overwrite=opts.overwrite)
         except FileExistsError:
-            raise ReplayError(f'{opts.out} exists (use --force to overwrite it)') from None
+            raise UsageError(f'{opts.out} exists (use --force to overwrite it)') from None
         except OSError as exc:
-            raise ReplayError(f'cannot write {opts.out}: {exc.strerror}') from None
+            raise UsageError(f'cannot write {opts.out}: {exc.strerror}') from None
         topics = ((TOPIC_CLOCK, 'rosgraph_msgs/msg/Clock', QOS_CLOCK),
                   (TOPIC_PLAN, 'agas_msgs/msg/PlannedTrajectory', QOS_PLAN),
                   (TOPIC_FIX, 'sensor_msgs/msg/NavSatFix', QOS_LOCKSTEP),
@@ -1014,8 +471,8 @@ class Replayer:
             start_s = time.monotonic()
             if not self.node.pubs[relative].wait_for_all_acked(timeout):
                 self._check_guidance()
-                raise ReplayFailure(f'the guidance node did not acknowledge {relative} '
-                                    f'within {self.options.timeout_s:g} s')
+                raise RunFailure(f'the guidance node did not acknowledge {relative} '
+                                 f'within {self.options.timeout_s:g} s')
             if time.monotonic() - start_s > SLOW_ACK_S and not self._slow_ack_noted:
                 self._slow_ack_noted = True
                 self.say('note: DDS acknowledgements take seconds in this process (the '
@@ -1162,7 +619,7 @@ class Replayer:
         try:
             lease = acquire_domain_id()
         except RuntimeError as exc:
-            raise ReplayFailure(str(exc)) from None
+            raise RunFailure(str(exc)) from None
         self.lease = lease
         env = with_fastdds_profile(isolated_ros_env(lease.domain_id), work, 'replay',
                                    prompt_acknowledgements=True)
@@ -1187,7 +644,7 @@ class Replayer:
                 self._replay(data, plan_msg, n_fixes, result)
                 result.replay_wall_s = time.monotonic() - replay_t0_s
                 result.ok = True
-            except ReplayFailure as failure:
+            except RunFailure as failure:
                 result.message = str(failure)
                 race = isinstance(failure, PairingRace)
                 foreign = isinstance(failure, ForeignGraph)
@@ -1318,20 +775,19 @@ def _attempts(options: ReplayOptions, out: IO[str] | None, err: IO[str], stop: S
                                 out, attempt, stop)
             try:
                 return None, replayer, replayer.run()
-            except ReplayError as exc:
-                print(f'agas replay: {exc}', file=err, flush=True)
+            except UsageError as exc:
+                report('replay', exc, err)
                 return EXIT_USAGE, replayer, None
             except (ForeignGraph, PairingRace) as exc:
                 if isinstance(exc, ForeignGraph) and replayer.lease is not None:
                     occupied.append(replayer.lease)
                 if attempt == MAX_ATTEMPTS:
-                    print(f'agas replay: {exc}, in each of {MAX_ATTEMPTS} attempts', file=err,
-                          flush=True)
+                    report('replay', f'{exc}, in each of {MAX_ATTEMPTS} attempts', err)
                     return EXIT_FAILED, replayer, None
                 replayer.say(f'note: {exc}; replaying again from the start with a fresh node '
                              f'(attempt {attempt + 1} of {MAX_ATTEMPTS})')
-            except ReplayFailure as exc:
-                print(f'agas replay: {exc}', file=err, flush=True)
+            except RunFailure as exc:
+                report('replay', exc, err)
                 return EXIT_FAILED, replayer, None
         raise AssertionError('unreachable')
     finally:
