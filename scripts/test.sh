@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's test command: set up (idempotent), lint (ruff over the whole repository,
-# mypy over the packages, the example law, benchmarks/ and scripts/; configured in
+# mypy over the packages, the example law, benchmarks/, scripts/ and tests/; configured in
 # pyproject.toml), then run all three test tiers (core, node graph, bags) and the
 # packages' ament lint. A lint or type error fails the run. Extra arguments go to pytest.
 set -euo pipefail
@@ -12,5 +12,7 @@ cd "$ROOT"
 ruff check --quiet .
 mypy --no-error-summary agas_common/agas_common agas_sim_plant/agas_sim_plant \
   agas_sensors/agas_sensors agas_guidance/agas_guidance agas_tools/agas_tools \
-  examples/agas_example_law/src benchmarks scripts/fix_wheel_paths.py
+  examples/agas_example_law/src benchmarks scripts tests
+# The second conftest module (pyproject.toml excludes it from the run above).
+mypy --no-error-summary --no-warn-unused-configs tests/bags/conftest.py
 exec python -m pytest "$@"

@@ -968,7 +968,7 @@ def check_plan_target(
 
 
 def check_plan(
-    plan_dict: Mapping[str, Any] | None,
+    plan_dict: object,
     expected_target_en_m: ArrayLike | None = None,
     tolerance_m: float = 1.0,
 ) -> tuple[Plan | None, Fault, str]:
@@ -982,7 +982,7 @@ def check_plan(
     ----------
     plan_dict
         the plan as from :func:`agas_guidance.planner.plan_to_dict`; None when no
-        plan has been received.
+        plan has been received (any other value is BAD_PLAN).
     expected_target_en_m
         (2,) configured target, ENU (east, north), m; None = accept any target.
     tolerance_m

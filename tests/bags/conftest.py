@@ -36,6 +36,7 @@ def recorded_drop(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         poll(lambda: recorder.poll() is not None, 40.0,
              'the recorder to stop by itself after the landing', watch=(publisher,))
         code = recorder.poll()
+        assert code is not None
         sent, done = read_sent_log(log)
         assert done, f'the fake drop did not finish:\n{publisher.log_tail()}'
         tail = recorder.log_tail(50)

@@ -37,7 +37,7 @@ def staged_record() -> PlanRecord:
     return PlanRecord(plan, ORIGIN, descent.name, 'flight', descent.main_activation_altitude_m)
 
 
-def fit(capsys: pytest.CaptureFixture[str], *args: str | Path) -> tuple[int, str, str]:
+def fit(capsys: pytest.CaptureFixture[str], *args: object) -> tuple[int, str, str]:
     """Run ``agas canopy fit ARGS`` in this process."""
     code = cli.main(['canopy', 'fit', *map(str, args)])
     captured = capsys.readouterr()
@@ -127,7 +127,7 @@ def test_a_flight_bag_without_a_plan_is_plotted_from_its_fixes(tmp_path: Path) -
     ax = plot_altitude(drop).axes[0]
     assert ax.get_xlabel() == 'time since the first fix [s]'
     gps = next(line for line in ax.get_lines() if line.get_label() == 'GPS')
-    t_s, height_m = gps.get_xdata(), gps.get_ydata()
+    t_s, height_m = np.asarray(gps.get_xdata()), np.asarray(gps.get_ydata())
     assert t_s[0] == 0.0 and t_s[-1] == pytest.approx((log.stamp_ns[-1] - log.stamp_ns[0]) / 1e9)
     assert height_m.max() == pytest.approx(5500.0, abs=10.0)
     assert plot_ground_track(drop).axes[0].get_xlabel() == 'east of the last fix [m]'
@@ -142,12 +142,13 @@ def test_a_replayed_flight_with_its_plan_has_one_time_base_since_release(
     bag = write_flight_bag(tmp_path / 'flight.mcap', log, ORIGIN, plan_record=staged_record())
     drop = load_drop(bag)
     base = time_base(drop)
+    assert base.release_index is not None
     assert abs(base.release_index - log.release_index) <= 2
     ax = plot_altitude(drop).axes[0]
     assert ax.get_xlabel() == 'time since release [s]'
     lines = {line.get_label(): line for line in ax.get_lines()}
-    gps_t = lines['GPS'].get_xdata()
-    plan_t = lines['plan'].get_xdata()
+    gps_t = np.asarray(lines['GPS'].get_xdata())
+    plan_t = np.asarray(lines['plan'].get_xdata())
     assert plan_t[0] == 0.0
     # The whole descent of the log spans what the plan spans, within a few seconds.
     touchdown_t = gps_t[log.touchdown_index]

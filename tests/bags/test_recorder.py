@@ -97,6 +97,7 @@ def test_bag_metadata_is_the_rosbag2_jazzy_layout(recorded_drop):
         reader = make_reader(stream)
         header = reader.get_header()
         summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
         records = {m.name: m.metadata for m in reader.iter_metadata()}
     assert header.profile == 'ros2'
     info = yaml.safe_load(records['rosbag2']['serialized_metadata'])

@@ -98,6 +98,7 @@ def copy_bag(source: Path, target: Path, edit: Edit) -> None:
             for schema, channel, message in reader.iter_messages(log_time_order=True):
                 for log_time, data in edit(channel.topic, message.log_time, message.data):
                     if channel.id not in channels:
+                        assert schema is not None  # every channel we write has its schema
                         channels[channel.id] = writer.add_topic(
                             channel.topic, schema.name, schema_text=schema.data.decode(),
                             channel_metadata=channel.metadata)
@@ -393,6 +394,7 @@ def test_an_ambiguous_or_wrong_sensor_topic_is_a_one_line_usage_error(tmp_path, 
 def _topic_types(bag: Path) -> list[tuple[str, str]]:
     with open(bag, 'rb') as stream:
         summary = make_reader(stream).get_summary()
+    assert summary is not None
     return [(c.topic, summary.schemas[c.schema_id].name) for c in summary.channels.values()]
 
 

@@ -78,6 +78,7 @@ def test_both_readers_see_every_recorded_topic_with_its_type(by_mcap, by_rosbags
     expected = {qualified(rel): type_name for rel, (type_name, _qos) in RECORDED_TOPICS.items()}
     with open(SAMPLE, 'rb') as stream:
         summary = make_reader(stream).get_summary()
+    assert summary is not None
     mcap_types = {ch.topic: summary.schemas[ch.schema_id].name
                   for ch in summary.channels.values()}
     assert mcap_types == expected
@@ -92,8 +93,10 @@ def test_our_message_types_decode_alike_with_both_readers_and_the_installed_type
     from agas_msgs import msg as agas_msg
 
     with open(SAMPLE, 'rb') as stream:
-        raw = [(schema.name, message.data) for schema, _ch, message
-               in make_reader(stream).iter_messages(log_time_order=True)]
+        raw: list[tuple[str, bytes]] = []
+        for schema, _ch, message in make_reader(stream).iter_messages(log_time_order=True):
+            assert schema is not None  # every channel of the sample has its schema
+            raw.append((schema.name, message.data))
     checked = dict.fromkeys(OUR_TYPES, 0)
     for (topic, _log, _pub, from_mcap), (_t, _l, from_rosbags), (type_name, data) in zip(
             by_mcap, by_rosbags, raw):

@@ -42,6 +42,7 @@ def rosbags_directory(source: Path, target: Path) -> Path:
     with source.open('rb') as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
+        assert summary is not None
         for schema in summary.schemas.values():
             if schema.name.startswith('agas_msgs/'):
                 store.register(get_types_from_msg(schema.data.decode(), schema.name))
@@ -59,6 +60,7 @@ def mcap_copy(source: Path, target: Path, edit: Callable[[str, str], str]) -> Pa
     with source.open('rb') as stream, target.open('wb') as out:
         reader = make_reader(stream)
         summary = reader.get_summary()
+        assert summary is not None
         writer = McapWriter(out)
         writer.start(profile='ros2', library='mcap-test')
         schemas = {sid: writer.register_schema(s.name, s.encoding,
@@ -106,7 +108,9 @@ def test_the_mcap_file_of_a_rosbags_directory_alone_replays_by_parsed_fields(
     alone = tmp_path / 'alone.mcap'
     alone.write_bytes(resolve_bag_file(directory).read_bytes())
     with alone.open('rb') as stream:
-        channels = make_reader(stream).get_summary().channels.values()
+        summary = make_reader(stream).get_summary()
+        assert summary is not None
+        channels = summary.channels.values()
     assert all('topic_type_hash' not in c.metadata for c in channels)
     code, output = replay(alone, '--check')
     assert code == 0, output

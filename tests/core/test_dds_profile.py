@@ -17,8 +17,10 @@ NS = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
 
 
 def _duration_s(element: ET.Element) -> float:
-    return (int(element.findtext('dds:sec', namespaces=NS))
-            + int(element.findtext('dds:nanosec', namespaces=NS)) * 1e-9)
+    sec = element.findtext('dds:sec', namespaces=NS)
+    nanosec = element.findtext('dds:nanosec', namespaces=NS)
+    assert sec is not None and nanosec is not None
+    return int(sec) + int(nanosec) * 1e-9
 
 
 @pytest.mark.parametrize('prompt', [False, True])
@@ -44,5 +46,6 @@ def test_profile_parses_and_sets_only_the_announcement_and_acknowledgement_times
         return
     heartbeat = writers[0].find('dds:times/dds:heartbeatPeriod', NS)
     response = readers[0].find('dds:times/dds:heartbeatResponseDelay', NS)
+    assert heartbeat is not None and response is not None
     assert _duration_s(heartbeat) == pytest.approx(1e-3) and _duration_s(response) == 0.0
     assert writers[0].get('is_default_profile') == readers[0].get('is_default_profile') == 'true'

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 import re
+from typing import Any
 
 from agas_guidance.batch import fly
 from agas_guidance.controller import GuidanceController
@@ -200,7 +201,7 @@ def test_a_fix_far_from_the_plan_steers_nothing() -> None:
                                          ('control_period_s', 0.0),
                                          ('max_plan_distance_m', float('nan')),
                                          ('detect', 1)])
-def test_bad_phase_parameters_are_refused(name: str, value: object) -> None:
+def test_bad_phase_parameters_are_refused(name: str, value: Any) -> None:
     with pytest.raises(ValueError, match=name):
         FlightPhaseParams(**{name: value})
 
@@ -230,8 +231,10 @@ def test_the_phase_survives_a_checkpoint(tmp_path: Path) -> None:
     state = GuidanceState.initial(1)
     save_checkpoint(path, checkpoint_from_state(state, 'sha256:0', (0.0, 0.0), 12.0,
                                                 phase=int(FlightPhase.LANDED)))
-    assert load_checkpoint(path, 'sha256:0').phase == FlightPhase.LANDED
+    saved = load_checkpoint(path, 'sha256:0')
+    assert saved is not None and saved.phase == FlightPhase.LANDED
     data = json.loads(path.read_text())
     del data['phase']
     path.write_text(json.dumps(data))
-    assert load_checkpoint(path, 'sha256:0').phase == -1
+    older = load_checkpoint(path, 'sha256:0')
+    assert older is not None and older.phase == -1

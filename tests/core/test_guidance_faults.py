@@ -20,8 +20,8 @@ import math
 import os
 from pathlib import Path
 import re
+from typing import Any
 
-from agas_guidance import persistence
 from agas_guidance.data_checks import (
     check_plan,
     DataCheckParams,
@@ -111,7 +111,7 @@ def test_describe() -> None:
      ('max_future_s', -0.1), ('max_speed_m_s', math.inf), ('jump_allowance_m', -1.0),
      ('jump_confirm_fixes', 1), ('jump_confirm_fixes', 2.5), ('target_tolerance_m', 'x')],
 )
-def test_params_validation_names_the_field(name: str, value: object) -> None:
+def test_params_validation_names_the_field(name: str, value: Any) -> None:
     """An invalid threshold is refused with a ValueError naming the field."""
     with pytest.raises(ValueError, match=name):
         DataCheckParams(**{name: value})
@@ -126,7 +126,7 @@ def _bad_fix_cases() -> list[tuple[str, dict, Fault]]:
     lat, lon, alt = geo(track_enu_m(T_BAD))
     base = {'status': 0, 'lat_deg': lat, 'lon_deg': lon, 'alt_m': alt, 'stamp_s': T_BAD,
             'now_s': T_BAD, 'enu_m': track_enu_m(T_BAD)}
-    cases = [
+    cases: list[tuple[str, dict[str, Any], Fault]] = [
         ('status NO_FIX', {'status': -1}, Fault.NO_FIX),
         ('status UNKNOWN (Jazzy default)', {'status': -2}, Fault.NO_FIX),
         ('latitude 91', {'lat_deg': 91.0}, Fault.INVALID_FIX),
@@ -242,8 +242,8 @@ def test_heading_missing_nan_stale_out_of_order_and_resume() -> None:
                      (0.6, -1e-9)):
         assert heading.update(value, t, t).faults == Fault.BAD_HEADING
     assert heading.update(10.0, 1.0, 1.0) == HeadingVerdict(True, Fault.NONE, 10.0)
-    for t, value in ((2.0, math.nan), (4.0, math.inf), (6.0, None)):
-        assert heading.update(value, t, t) == HeadingVerdict(False, Fault.NO_HEADING,
+    for t, missing in ((2.0, math.nan), (4.0, math.inf), (6.0, None)):
+        assert heading.update(missing, t, t) == HeadingVerdict(False, Fault.NO_HEADING,
                                                              heading.check(t).heading_deg)
         assert heading.update(20.0, t + 1.0, t + 1.0).usable
     heading = HeadingCheck()
@@ -267,14 +267,16 @@ def line_plan(target_en_m: tuple[float, float] = (300.0, -100.0)) -> Plan:
     east = target_en_m[0] - 300.0 + 0.3 * fall
     north = target_en_m[1] + 100.0 - 0.1 * fall
     return Plan(altitude_m=altitude[None], t_s=(fall / DESCENT_M_S)[None], east_m=east[None],
-                north_m=north[None], release_altitude_m=[1000.0],
-                carp_en_m=[[east[0], north[0]]], target_en_m=[target_en_m])
+                north_m=north[None], release_altitude_m=np.asarray([1000.0]),
+                carp_en_m=np.asarray([[east[0], north[0]]]),
+                target_en_m=np.asarray([target_en_m]))
 
 
 def test_check_plan_accepts_a_good_plan() -> None:
     """A valid plan for the configured target (within 1 m) is returned as it is."""
     plan, faults, message = check_plan(plan_to_dict(line_plan()), (300.5, -100.5), 1.0)
     assert faults == Fault.NONE and message == ''
+    assert plan is not None
     assert_array_equal(plan.east_m, line_plan().east_m)
     assert check_plan(plan_to_dict(line_plan()), None)[1] == Fault.NONE
 
@@ -354,9 +356,9 @@ def test_gate() -> None:
 # ---------------------------------------------------------------- persistence
 
 
-def a_checkpoint(**change: object) -> GuidanceCheckpoint:
+def a_checkpoint(**change: Any) -> GuidanceCheckpoint:
     """Return a checkpoint with riser B released and control on."""
-    values = {'plan_id': 'sha256:0123456789abcdef', 'target_en_m': (300.0, -100.0),
+    values: dict[str, Any] = {'plan_id': 'sha256:0123456789abcdef', 'target_en_m': (300.0, -100.0),
               'inputs_used': 7, 'control_on': True, 'released': (False, True, False, False),
               'last_stamp_s': 42.25}
     values.update(change)
@@ -365,8 +367,9 @@ def a_checkpoint(**change: object) -> GuidanceCheckpoint:
 
 def test_checkpoint_round_trip(tmp_path: Path) -> None:
     """A saved and loaded checkpoint is the same, and restores the same GuidanceState."""
-    state = GuidanceState(control_on=[True], released=[[False, True, True, False]],
-                          inputs_used=[11])
+    state = GuidanceState(control_on=np.asarray([True]),
+                          released=np.asarray([[False, True, True, False]]),
+                          inputs_used=np.asarray([11]))
     checkpoint = checkpoint_from_state(state, 'plan-1', (300.0, -100.0), 1234.5)
     path = tmp_path / 'guidance.json'
     save_checkpoint(path, checkpoint)
@@ -391,12 +394,13 @@ def test_checkpoint_write_is_atomic(tmp_path: Path, monkeypatch: pytest.MonkeyPa
         with monkeypatch.context() as patch:
             def fail(*args: object, **kwargs: object) -> None:
                 raise OSError('disk full')
-            patch.setattr(persistence.os, name, fail)
+            patch.setattr(f'agas_guidance.persistence.os.{name}', fail)
             with pytest.raises(OSError, match='disk full'):
                 save_checkpoint(path, a_checkpoint(inputs_used=4))
         assert path.read_bytes() == before
         assert sorted(os.listdir(tmp_path)) == ['guidance.json']
-    assert load_checkpoint(path, a_checkpoint().plan_id).inputs_used == 3
+    kept = load_checkpoint(path, a_checkpoint().plan_id)
+    assert kept is not None and kept.inputs_used == 3
 
 
 @pytest.mark.parametrize(
@@ -624,6 +628,7 @@ def test_restart_from_checkpoint_spends_no_gas_twice(tmp_path: Path) -> None:
                 heading_check = HeadingCheck()
                 if restart == 'checkpoint':
                     checkpoint = load_checkpoint(path, plan_id, target)
+                    assert checkpoint is not None
                     state = state_from_checkpoint(checkpoint)
                     fix_check = FixCheck(last_stamp_s=checkpoint.last_stamp_s)
                     replayed = descent_truth(plan, t - 1.0)
@@ -645,5 +650,6 @@ def test_restart_from_checkpoint_spends_no_gas_twice(tmp_path: Path) -> None:
     assert gas_spent(never_killed) == 5  # the rest after it, and the budget binds
     resumed = descend('checkpoint')
     assert_array_equal(resumed, never_killed)
-    assert load_checkpoint(path, plan_id).inputs_used == 5
+    final = load_checkpoint(path, plan_id)
+    assert final is not None and final.inputs_used == 5
     assert gas_spent(descend('fresh')) > 5

@@ -62,9 +62,10 @@ def random_plans(draw: st.DrawFn) -> Plan:
     coordinate = st.floats(-1e5, 1e5)
     east = draw(st.lists(coordinate, min_size=altitude.size, max_size=altitude.size))
     north = draw(st.lists(coordinate, min_size=altitude.size, max_size=altitude.size))
-    return Plan(altitude_m=altitude[None], t_s=times[None], east_m=[east],
-                north_m=[north], release_altitude_m=[release],
-                carp_en_m=[[east[0], north[0]]], target_en_m=[[east[-1], north[-1]]])
+    return Plan(altitude_m=altitude[None], t_s=times[None], east_m=np.asarray([east]),
+                north_m=np.asarray([north]), release_altitude_m=np.asarray([release]),
+                carp_en_m=np.asarray([[east[0], north[0]]]),
+                target_en_m=np.asarray([[east[-1], north[-1]]]))
 
 
 garbage = st.recursive(
@@ -133,10 +134,11 @@ def test_fix_check_never_raises_and_is_consistent(messages: list[tuple]) -> None
     check = FixCheck(DataCheckParams())
     altitude = np.linspace(1000.0, 0.0, 101)  # a straight descent drifting (3, -1) m/s
     fall_s = (1000.0 - altitude) / 7.6
-    check.set_plan(Plan(altitude_m=altitude[None], t_s=fall_s[None], east_m=[3.0 * fall_s],
-                        north_m=[-1.0 * fall_s], release_altitude_m=[1000.0],
-                        carp_en_m=[[0.0, 0.0]], target_en_m=[[3.0 * fall_s[-1],
-                                                              -fall_s[-1]]]))
+    check.set_plan(Plan(altitude_m=altitude[None], t_s=fall_s[None],
+                        east_m=np.asarray([3.0 * fall_s]), north_m=np.asarray([-1.0 * fall_s]),
+                        release_altitude_m=np.asarray([1000.0]),
+                        carp_en_m=np.asarray([[0.0, 0.0]]),
+                        target_en_m=np.asarray([[3.0 * fall_s[-1], -fall_s[-1]]])))
     now, last_usable_stamp = 0.0, -math.inf
     for (status, lat, lon, alt, stamp, step, enu), cov, cov_type, guiding in messages:
         now += step
@@ -199,6 +201,7 @@ def test_guidance_pipeline_never_releases_on_bad_data(
     plan_source: Any, steps: list[tuple], params: GuidanceParams
 ) -> None:
     """Checks + gate + guidance_step on garbage: sane commands, nothing when unusable."""
+    plan: Plan | None
     if isinstance(plan_source, Plan):
         plan, plan_faults = plan_source, Fault.NONE
     else:

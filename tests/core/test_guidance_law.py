@@ -9,6 +9,7 @@ clockwise).  Riser arrays are [A, B, C, D].
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from agas_guidance.cone import cone_radius_m
 from agas_guidance.guidance_law import (
@@ -168,8 +169,9 @@ def test_control_switches_on_just_outside_the_cone(altitude_m: float) -> None:
 
 def on_state() -> GuidanceState:
     """Return a single drop with control on and riser A held released (one input used)."""
-    return GuidanceState(control_on=[True], released=[[True, False, False, False]],
-                         inputs_used=[1])
+    return GuidanceState(control_on=np.asarray([True]),
+                         released=np.asarray([[True, False, False, False]]),
+                         inputs_used=np.asarray([1]))
 
 
 def test_deadband_30_ft() -> None:
@@ -331,7 +333,7 @@ def test_batch_equals_single_drops() -> None:
         {'budget_inputs': 2.5},
     ],
 )
-def test_params_validation(kwargs: dict[str, float]) -> None:
+def test_params_validation(kwargs: dict[str, Any]) -> None:
     """Invalid guidance parameters are rejected with a message naming the parameter."""
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         GuidanceParams(**kwargs)

@@ -29,6 +29,7 @@ from agas_guidance.guidance_law import (
 )
 from agas_guidance.laws import available_laws, get_law, law_version, LawError, Observation
 from agas_guidance.laws.base import Law, make_decision
+from agas_guidance.laws.none import NoneState
 from agas_guidance.persistence import (
     checkpoint_from_state,
     load_checkpoint,
@@ -112,7 +113,7 @@ class _Greedy(Law):
 
     name = 'greedy_test_law'
     params_type = get_law('none').params_type
-    state_type = get_law('none').state_type
+    state_type = NoneState  # the state of get_law('none')
 
     def initial_state(self, n, params):
         return get_law('none').initial_state(n, params)
@@ -151,6 +152,7 @@ def test_a_law_state_survives_a_checkpoint_exactly(law: str, plan, tmp_path: Pat
                                                 law=controller.law))
     assert json.loads(path.read_text())['law'] == law
     loaded = load_checkpoint(path, 'plan-1')
+    assert loaded is not None
     restored = state_from_checkpoint(loaded, controller.law)
     for field in dataclasses.fields(controller.state):
         assert_array_equal(getattr(restored, field.name), getattr(controller.state, field.name))

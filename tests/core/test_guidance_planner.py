@@ -159,9 +159,10 @@ def test_plan_from_dict_names_the_bad_field(field: str, make_value: Any) -> None
 
 def short_plan() -> Plan:
     """Return a three-point single-drop plan."""
-    return Plan(altitude_m=[[300.0, 120.0, 0.0]], t_s=[[0.0, 20.0, 40.0]],
-                east_m=[[-60.0, -20.0, 0.0]], north_m=[[10.0, 4.0, 0.0]],
-                release_altitude_m=[300.0], carp_en_m=[[-60.0, 10.0]], target_en_m=[[0.0, 0.0]])
+    return Plan(altitude_m=np.asarray([[300.0, 120.0, 0.0]]), t_s=np.asarray([[0.0, 20.0, 40.0]]),
+                east_m=np.asarray([[-60.0, -20.0, 0.0]]), north_m=np.asarray([[10.0, 4.0, 0.0]]),
+                release_altitude_m=np.asarray([300.0]), carp_en_m=np.asarray([[-60.0, 10.0]]),
+                target_en_m=np.asarray([[0.0, 0.0]]))
 
 
 def test_stack_pads_by_repeating_the_ground_point() -> None:
@@ -238,7 +239,8 @@ def test_make_plan_places_carp_upwind(monkeypatch: pytest.MonkeyPatch) -> None:
     fake = types.ModuleType('agas_sim_plant.plant')
     fake.Plant = ConstantDriftPlant  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, 'agas_sim_plant.plant', fake)
-    plan = make_plan(None, None, 760.0, target_en_m=(100.0, -50.0))
+    unused: Any = None  # the fake plant reads neither the canopy nor the wind
+    plan = make_plan(unused, unused, 760.0, target_en_m=(100.0, -50.0))
     drift_m = 5.0 * 760.0 / 7.6
     assert_allclose(plan.carp_en_m[0], [100.0 - drift_m, -50.0], atol=1e-9)
     assert plan.altitude_m[0, 0] == 760.0 and plan.altitude_m[0, -1] == 0.0

@@ -172,18 +172,18 @@ class _ReplayGenerator:
     def __init__(self, draws: list[np.ndarray]) -> None:
         self._draws = list(draws)
 
-    def _next(self, size: object) -> np.ndarray:
+    def _next(self, size: int | tuple[int, ...]) -> np.ndarray:
         draw = self._draws.pop(0)
         assert draw.shape == np.empty(size).shape
         return draw
 
-    def uniform(self, low: float, high: float, size: object) -> np.ndarray:
+    def uniform(self, low: float, high: float, size: int | tuple[int, ...]) -> np.ndarray:
         return self._next(size)
 
-    def normal(self, mean: float, sd: float, size: object) -> np.ndarray:
+    def normal(self, mean: float, sd: float, size: int | tuple[int, ...]) -> np.ndarray:
         return self._next(size)
 
-    def standard_normal(self, size: object) -> np.ndarray:
+    def standard_normal(self, size: int | tuple[int, ...]) -> np.ndarray:
         return self._next(size)
 
 

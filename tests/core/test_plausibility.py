@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 import math
-from typing import Callable
+from typing import Any, Callable, cast
 
 from agas_guidance.controller import GuidanceController
 from agas_guidance.data_checks import (
@@ -160,7 +160,7 @@ Change = Callable[[list[Fix]], list[Fix]]
 
 
 def scenario(record: PlanRecord, rate_hz: float, change: Change, fault: Fault,
-             **heights: float) -> Flown:
+             **heights: Any) -> Flown:
     """Check what every scenario shares (``heights``: of ``on_plan``); the new run."""
     stream = change(on_plan(record, rate_hz, **heights))
     before = fly(record, stream, old=True)
@@ -365,6 +365,6 @@ def test_plausibility_parameters_are_checked() -> None:
         2.0, 50.0, 300.0, 8.0, 5.0)
     for name in ('max_fix_age_s', 'max_horizontal_sd_m', 'speed_baseline_s', 'motion_sigmas'):
         with pytest.raises(ValueError, match=name):
-            replace(defaults, **{name: 0.0})
+            replace(defaults, **{name: cast(Any, 0.0)})  # int and float fields
     with pytest.raises(ValueError, match='height_margin_m'):
         replace(defaults, height_margin_m=-1.0)

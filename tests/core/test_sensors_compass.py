@@ -1,5 +1,7 @@
 """Tests of the compass error model (Dellicker et al. 2001, 'Sensor Models', Fig. 12)."""
 
+from typing import Any
+
 from agas_sensors.compass import (
     compass_noise_sequence,
     CompassErrorModel,
@@ -124,4 +126,5 @@ def test_invalid_params_raise():
     with pytest.raises(ValueError):
         CompassParams(bias_bound_deg=-1.0)
     with pytest.raises(ValueError):
-        CompassParams(dynamic_distribution='laplace')
+        unknown: Any = 'laplace'  # not one of the distribution names
+        CompassParams(dynamic_distribution=unknown)

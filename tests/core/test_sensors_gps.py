@@ -1,6 +1,7 @@
 """Tests of the GPS error models (Dellicker et al. 2001, 'Sensor Models', Table 1)."""
 
 import math
+from typing import Any
 
 from agas_sensors.gps import (
     FT_TO_M,
@@ -205,7 +206,7 @@ def test_navsatfix_covariance_matches_empirical_variance():
                                     {'sample_period_s': float('nan')}])
 def test_invalid_arguments_raise(kwargs):
     """Bad sample counts or periods are rejected with ValueError."""
-    arguments = {'rng': np.random.default_rng(0), 'n_samples': 10, 'sa_on': True}
+    arguments: dict[str, Any] = {'rng': np.random.default_rng(0), 'n_samples': 10, 'sa_on': True}
     arguments.update(kwargs)
     with pytest.raises(ValueError):
         gps_error_sequence_enu_m(**arguments)

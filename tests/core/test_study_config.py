@@ -95,6 +95,7 @@ def test_the_effective_config_is_a_config_file_and_round_trips(tmp_path: Path) -
     flat = load_config(write(tmp_path / 'f.json', {'forecast_age_max_h': 1.0,
                                                    'canopy': 'g12'}))
     assert nested == flat
+    assert flat.models.canopy is not None
     assert flat.models.canopy.suspended_mass_kg == 1000.0
     assert flat.scenario.canopy == 'g12'
 
@@ -210,7 +211,7 @@ def test_agas_drop_flies_the_config_file(tmp_path: Path) -> None:
     """`agas drop --config`: another landing, and the result holds the effective config."""
     data = {'actuator': {'tau_on_s': 2.0}, 'gps_sa_on': {'input_noise_sd_m': 5.0}}
     path = write(tmp_path / 'cfg.json', data)
-    landings = []
+    landings: list[tuple[float, float]] = []
     for extra in ([], ['--config', str(path)]):
         out = tmp_path / f'drop{len(landings)}.json'
         assert agas(['drop', '--seed', str(SA_ON_SEED), '--json', str(out), *extra]) == 0

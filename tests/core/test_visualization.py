@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Any
 
 from agas_common.conventions import qualified, RECORDED_TOPICS
-from agas_common.health import Level
+from agas_common.health import Health, Level
 from agas_guidance.data_checks import Fault
 from agas_guidance.guidance_law import GuidanceMode
 from agas_guidance.health import guidance_health
@@ -36,8 +37,8 @@ def test_ring_refuses_a_radius_that_is_no_circle(radius_m):
 
 
 def test_markers_show_the_cone_only_for_a_decision_and_the_landing_once_landed():
-    common = dict(target_en_m=(0.0, 0.0), ground_radius_m=18.288, carp_en_m=(-480.0, -250.0),
-                  release_altitude_m=1200.0)
+    common: dict[str, Any] = dict(target_en_m=(0.0, 0.0), ground_radius_m=18.288,
+                                  carp_en_m=(-480.0, -250.0), release_altitude_m=1200.0)
     assert [m.ns for m in drop_markers(**common)] == ['target', 'carp']
     outside = drop_markers(**common, planned_en_m=(-300.0, -150.0), altitude_m=800.0,
                            cone_radius_m=120.0, error_m=150.0, landing_enu_m=(3.0, 4.0, 0.0))
@@ -55,10 +56,11 @@ def test_markers_show_the_cone_only_for_a_decision_and_the_landing_once_landed()
     assert [m.ns for m in no_fix] == ['target', 'carp']
 
 
-def _health(**overrides):
-    args = dict(mode=int(GuidanceMode.TRACKING), faults=0, fault_text='', inputs_used=4,
-                budget_inputs=25, enforce_budget=False, fix_age_s=0.0, heading_age_s=0.0,
-                fix_timeout_s=3.0)
+def _health(**overrides: Any) -> Health:
+    args: dict[str, Any] = dict(
+        mode=int(GuidanceMode.TRACKING), faults=0, fault_text='', inputs_used=4,
+        budget_inputs=25, enforce_budget=False, fix_age_s=0.0, heading_age_s=0.0,
+        fix_timeout_s=3.0)
     args.update(overrides)
     return guidance_health(**args)
 

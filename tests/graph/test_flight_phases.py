@@ -80,7 +80,7 @@ def fly_log(sandbox: RosSandbox, listener: tuple[Node, Callable[[], None]], tmp_
             ) -> tuple[list[GuidanceStatus], list[RiserCommand], list[dict[str, Any]], str]:
     """Fly the log through `agas fly`; return statuses, commands, the sent log, the node log."""
     node, spin = listener
-    executor = node.executor_for_test
+    executor: SingleThreadedExecutor = getattr(node, 'executor_for_test')  # see listener
     plan_file = tmp_path / 'plan.json'
     write_plan_file(plan_file, main_canopy_plan(flight))
     run_dir = tmp_path / 'fly'

@@ -323,12 +323,12 @@ def check_fault_run(form: str, drop: Drop, decisions: list[Decision],
     missing = {s + i for s, kind in FAULTS.items() if kind == 'missing_heading'
                for i in range(MISSING_STEPS)}
     order = {d.stamp_ns: i for i, d in enumerate(decisions)}
-    for r in fixes:  # every fix answered once (those refused for their stamp: receive time)
-        if r['fault'] not in ('out_of_order', 'future'):
-            assert r['stamp_ns'] in order, (form, r)
+    for sent_fix in fixes:  # every fix answered once (refused for their stamp: receive time)
+        if sent_fix['fault'] not in ('out_of_order', 'future'):
+            assert sent_fix['stamp_ns'] in order, (form, sent_fix)
     assert len(decisions) == len({d.stamp_ns for d in decisions}), form
 
-    previous = (False, (False,) * 4, 0)
+    previous: tuple[bool, tuple[bool, ...], int] = (False, (False,) * 4, 0)
     compared: list[int] = []
     gap_step = min(s for s, kind in FAULTS.items() if kind == 'gap')
     for i, d in enumerate(decisions):
@@ -427,7 +427,9 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
         log = log_lines(tmp_path / form / 'logs' / 'guidance_controller.log',
                         until_s=done_s + 0.8 * FIX_TIMEOUT_S)
         compared[form] = check_fault_run(form, drop, listeners[form].decisions(), sent, log)
-        out = flies[form].log_path.read_text()
+        log_path = flies[form].log_path
+        assert log_path is not None
+        out = log_path.read_text()
         assert 'fault: stale fix' in out and 'mode TRACKING' in out, out
     good_steps = len(drop.released) - len(FAULTS) - MISSING_STEPS
     inputs = {form: li.decisions()[-1].inputs_used for form, li in listeners.items()}
@@ -502,6 +504,7 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     wait_for(lambda: len(after_restart()) > 10, 20.0, spin, 'decisions after the restart')
     assert stop_fly(fly, signal.SIGTERM) == 0, fly.log_tail()
 
+    assert fly.log_path is not None
     out = fly.log_path.read_text()
     assert re.search(r'guidance_controller \(pid \d+\) died: exit code -9 \(killed by '
                      r'SIGKILL\); restarting', out), out
@@ -659,8 +662,8 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
     refused = [line for line in lines if line.startswith('fault: bad plan (plan is for target')]
     others = [s for s in lines if s.startswith('fault:') and not s.startswith('fault: bad plan')]
     assert len(refused) == 1 and set(others) <= {'fault: no heading'}, lines
-    for proc in (guidance_node, planner):
-        assert proc.stop() == 0, proc.log_tail()
+    for managed in (guidance_node, planner):
+        assert managed.stop() == 0, managed.log_tail()
 
     for (cmd, prefix, expected), proc in zip(bad_starts, procs):
         out, err = proc.communicate(timeout=60)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -20,13 +21,16 @@ def test_every_agas_msgs_type_round_trips_between_processes(ros_sandbox):
                                          % str(SUPPORT.parent))
     rclpy.init()
     node = rclpy.create_node('roundtrip_listener')
-    received = {}
+    received: dict[str, Any] = {}
     try:
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for type_name, make in SAMPLES.items():
             short = type_name.rsplit('/', 1)[1]
-            node.create_subscription(type(make()), 'samples/' + short,
-                                     lambda msg, t=type_name: received.setdefault(t, msg), qos)
+
+            def keep(msg: Any, t: str = type_name) -> None:
+                received.setdefault(t, msg)
+
+            node.create_subscription(type(make()), 'samples/' + short, keep, qos)
         wait_for(lambda: len(received) == len(SAMPLES) or publisher.poll() is not None,
                  timeout_s=30.0, spin=lambda: rclpy.spin_once(node, timeout_sec=0.1),
                  what='one message of every agas_msgs type')

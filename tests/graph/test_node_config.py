@@ -51,7 +51,8 @@ NODES = {
 }
 
 
-MODEL_SECTIONS = {  # node -> prefix -> (the core dataclass defaults, fields not declared)
+# node -> prefix -> (the core dataclass defaults, fields not declared)
+MODEL_SECTIONS: dict[str, dict[str, tuple[Any, tuple[str, ...]]]] = {
     'plant_simulator': {'canopy_model': (C9, ('name',)),
                         'actuator': (ActuatorParams(), ('budget_inputs', 'enforce_budget'))},
     'trajectory_planner': {'canopy_model': (C9, ('name',))},

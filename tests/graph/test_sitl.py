@@ -150,7 +150,7 @@ def test_sitl_records_the_whole_drop(tmp_path: Path) -> None:
         assert sorted(set(np.round(series.stamp_s, 9).tolist())) == [float(k) for k in
                                                                      range(steps)]
     outcome = drop_outcome(drop)
-    assert outcome is not None and outcome.landed
+    assert outcome is not None and outcome.landed and outcome.landing_en_m is not None
     assert outcome.landing_en_m.tolist() == [graph['landing_east_m'], graph['landing_north_m']]
     assert outcome.inputs_used_command == graph['inputs_used']
     _assert_nothing_left(sitl)
@@ -171,5 +171,6 @@ def test_ctrl_c_or_sigterm_stops_the_run_closes_the_bag_and_leaves_no_process(
     summary = summarize(bag)  # closed by the recorder: summary and index written
     assert summary.indexed and summary.error is None, summary
     drop = load_drop(bag)
-    assert len(drop.truth.step) > 1 and drop_outcome(drop) is not None
-    assert not drop_outcome(drop).landed
+    outcome = drop_outcome(drop)
+    assert len(drop.truth.step) > 1 and outcome is not None
+    assert not outcome.landed

@@ -107,6 +107,7 @@ def test_nodes_stopped_under_a_message_flood_exit_0(ros_sandbox: RosSandbox, spi
             fix.header.stamp = node.get_clock().now().to_msg()
             fix_pub.publish(fix)
         code = guidance.popen.wait(timeout=20.0)
+        assert guidance.log_path is not None
         log = guidance.log_path.read_text(errors='replace')
         assert code == 0 and 'Traceback' not in log, (i, code, log[-2000:])
         wait_for(lambda: fix_pub.get_subscription_count() == 0, 10.0,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import time
-from typing import Callable
+from typing import Any, Callable
 
 from agas_tools.processes import ManagedProcess
 from agas_tools.recorder_node import recorder_arguments
@@ -29,7 +29,7 @@ def poll(condition: Callable[[], bool], timeout_s: float, what: str,
     wait_for(check, timeout_s, spin=lambda: time.sleep(0.05), what=what)
 
 
-def start_recorder(sandbox: RosSandbox, bag: Path, **options: object) -> ManagedProcess:
+def start_recorder(sandbox: RosSandbox, bag: Path, **options: Any) -> ManagedProcess:
     """Start the recorder node as its own process."""
     return sandbox.start_python('recorder', '-m', 'agas_tools.recorder_node',
                                 *recorder_arguments(bag, run=RUN, use_sim_time=True,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState, RiserCommand
 from builtin_interfaces.msg import Time
 
@@ -83,9 +85,9 @@ SAMPLES = {
 }
 
 
-def fields_of(msg) -> dict:
+def fields_of(msg: Any) -> dict[str, Any]:
     """Nested field -> value dict of a message (arrays as lists), for equality checks."""
-    out = {}
+    out: dict[str, Any] = {}
     for name in msg.get_fields_and_field_types():
         value = getattr(msg, name)
         if hasattr(value, 'get_fields_and_field_types'):

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 from pathlib import Path
+from typing import Any, Callable
 
 from agas_guidance.plan_messages import PlanRecord
 from agas_guidance.planner import make_plan
@@ -241,7 +242,7 @@ def five_hz_drop(rng: np.random.Generator, *, cold_start_s: float = 120.0,
     add(np.tile(rest, (n, 1)), np.full(n, float(segments_head[-1][-1])), np.full(n, 2.0))
 
     enu = np.vstack(segments_pos)
-    t_rel = np.arange(enu.shape[0]) * dt
+    t_rel = np.arange(enu.shape[0], dtype=np.float64) * dt
     return _finish(rng, t_rel, enu, np.concatenate(segments_acc),
                    np.concatenate(segments_head), events)
 
@@ -273,7 +274,7 @@ def single_stage_drop(rng: np.random.Generator, *, release_height_m: float = 120
     heading[landed_at:] = heading[landed_at - 1]
     events = {'main_open': 0.0, 'touchdown': dt * landed_at,
               'main_open_height': release_height_m}
-    return _finish(rng, np.arange(k) * dt, enu, np.full(k, 2.0), heading, events)
+    return _finish(rng, np.arange(k, dtype=np.float64) * dt, enu, np.full(k, 2.0), heading, events)
 
 
 def main_canopy_plan(flight: SyntheticFlight, plan_height_m: float | None = None
@@ -307,11 +308,11 @@ def write_flight_bag(path: Path, flight: SyntheticFlight) -> None:
                          stamp_ns, stamp_ns)
 
 
-def navsatfix(flight: SyntheticFlight, k: int, msg_type: type, status_type: type,
-              to_stamp: object) -> object:
+def navsatfix(flight: SyntheticFlight, k: int, msg_type: Any, status_type: Any,
+              to_stamp: Callable[[int], Any]) -> Any:
     """Fix ``k`` as a ``sensor_msgs/NavSatFix`` (diagonal covariance from hAcc / vAcc)."""
     msg = msg_type()
-    msg.header.stamp = to_stamp(round(flight.stamp_s[k] * 1e9))  # type: ignore[operator]
+    msg.header.stamp = to_stamp(round(flight.stamp_s[k] * 1e9))
     msg.header.frame_id = 'gnss'
     msg.status.status = status_type.STATUS_FIX
     msg.status.service = status_type.SERVICE_GPS

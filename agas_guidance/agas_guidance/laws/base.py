@@ -131,8 +131,14 @@ class Observation:
 class GuidanceLaw(Protocol):
     """What :func:`agas_guidance.laws.get_law` returns (see the module docstring)."""
 
-    name: str
-    params_type: type
+    # Read-only members, so that a law may set them as class variables (as Law does).
+    @property
+    def name(self) -> str:
+        """The law's registered name."""
+
+    @property
+    def params_type(self) -> type:
+        """The dataclass of the law's parameters."""
 
     def make_params(self, values: Mapping[str, Any], base: GuidanceParams) -> Any:
         """Return the law's parameters: defaults, ``values`` and the budget of ``base``."""
