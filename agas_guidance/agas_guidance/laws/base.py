@@ -134,11 +134,11 @@ class GuidanceLaw(Protocol):
     # Read-only members, so that a law may set them as class variables (as Law does).
     @property
     def name(self) -> str:
-        """The law's registered name."""
+        """Return the law's registered name."""
 
     @property
     def params_type(self) -> type:
-        """The dataclass of the law's parameters."""
+        """Return the dataclass of the law's parameters."""
 
     def make_params(self, values: Mapping[str, Any], base: GuidanceParams) -> Any:
         """Return the law's parameters: defaults, ``values`` and the budget of ``base``."""
