@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 import string
-from typing import Any
+from typing import Any, Sequence
 
 from agas_guidance.plan_messages import read_plan_file
 from agas_sim_plant.wind import load_sounding, SoundingError
@@ -30,7 +30,7 @@ FUZZ = settings(max_examples=40, deadline=None, derandomize=True, database=None,
                                        HealthCheck.too_slow])
 
 
-def run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str]:
+def run(capsys: pytest.CaptureFixture[str], argv: Sequence[str | Path]) -> tuple[int, str]:
     """Run ``agas argv`` in-process; return (exit code, stderr). SystemExit is argparse's."""
     try:
         code = agas([str(a) for a in argv])
@@ -61,14 +61,14 @@ def _plan_with(plan: dict[str, Any], **changes: Any) -> str:
     return json.dumps({**plan, **changes})
 
 
-def _cases(tmp: Path, plan: dict[str, Any]) -> list[tuple[list[str], str]]:
+def _cases(tmp: Path, plan: dict[str, Any]) -> list[tuple[list[str | Path], str]]:
     """(argv, text the one line must hold) for each input of the table."""
     sounding = _write(tmp / 'wind.txt', SOUNDING)
     a_file = _write(tmp / 'a_file', 'x')
     results = tmp / 'results'
     results.mkdir()
     _write(results / 'summary.json', '{}')
-    plan_cmd = ['plan', '--sounding', sounding, '--release-altitude', '300']
+    plan_cmd: list[str | Path] = ['plan', '--sounding', sounding, '--release-altitude', '300']
 
     configs: list[Path] = []
 
@@ -145,7 +145,8 @@ def test_force_overwrites_and_without_it_nothing_is_replaced(tmp_path: Path,
     """An existing plan is kept without --force and replaced with it."""
     sounding = _write(tmp_path / 'wind.txt', SOUNDING)
     out = _write(tmp_path / 'plan.json', 'keep me')
-    argv = ['plan', '--sounding', sounding, '--release-altitude', '300', '--out', out]
+    argv: list[str | Path] = ['plan', '--sounding', sounding, '--release-altitude', '300',
+                              '--out', out]
     assert run(capsys, argv)[0] == 2 and out.read_text() == 'keep me'
     assert run(capsys, [*argv, '--force'])[0] == 0
     assert read_plan_file(out).plan.release_altitude_m[0] == 300.0
