@@ -61,12 +61,12 @@ def riser_text(released: Sequence[bool]) -> str:
     """Return the released risers' letters for people: 'AB', or :data:`NO_RISER_TEXT`."""
     return riser_letters(released) or NO_RISER_TEXT
 
+
 DEADBAND_M = 30.0 * FT_TO_M
 """Control is disabled within 30 ft = 9.144 m of the plan (paper, p. 3)."""
 
 COMPONENT_THRESHOLD = 0.3
 """A normalized body-error component acts only if its magnitude exceeds 0.3 (eq. 2)."""
-
 
 
 class GuidanceMode(enum.IntEnum):

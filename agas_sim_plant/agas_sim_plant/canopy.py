@@ -69,7 +69,6 @@ __all__ = ['C9', 'CANOPIES', 'G12', 'GRAVITY_M_S2', 'CanopyFileError', 'CanopyPa
 GRAVITY_M_S2: float = 9.80665
 
 
-
 @dataclass(frozen=True)
 class CanopyParams:
     """

@@ -209,7 +209,7 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
             check_writable(path)
         except OSError as error:
             raise UsageError(f'--checkpoint: cannot write {args.checkpoint}: '
-                           f'{error.strerror or error}') from None
+                             f'{error.strerror or error}') from None
         try:
             load_checkpoint(path, plan_digest(plan), target_en_m, log=notes.append)
         except (OSError, ValueError) as error:
@@ -305,6 +305,7 @@ class FlyMonitor(Node):
         self._statuses: dict[int, int] = {}  # stamp (ns) -> inputs used, of the guidance
         self._pending: dict[int, tuple[RiserCommand, float]] = {}
         self._command_publishers: tuple[str, ...] = ()
+        self._nameless_since: float | None = None
         self._foreign_reported = False
         deep = listening_qos(QOS_COMMAND, depth=100)
         self.create_subscription(GuidanceStatus, TOPIC_STATUS, self._on_status, deep)
@@ -366,15 +367,28 @@ class FlyMonitor(Node):
     def check(self) -> None:
         """Report riser-command publishers other than the guidance, and foreign commands."""
         topic = self._command_sub.topic_name
+        now = time.monotonic()
         infos = self.get_publishers_info_by_topic(topic)
-        names = tuple(sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos))
+        # A publisher whose node is not discovered yet has no name (rclpy's placeholder);
+        # a killed guidance's publisher stays listed until its lease ends. Neither is an
+        # intruder: the guidance counts once, a nameless one only once it stays nameless.
+        nameless = sum(1 for i in infos if i.node_name == UNKNOWN_NODE_NAME)
+        self._nameless_since = (self._nameless_since or now) if nameless else None
+        named = {f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos
+                 if i.node_name != UNKNOWN_NODE_NAME}
+        names = tuple(sorted(named))
+        if self._nameless_since is not None and now - self._nameless_since >= NAMELESS_GRACE_S:
+            names += (f'{nameless} of no known node',)
         if names != self._command_publishers:
             ours = (f'{self._namespace.rstrip("/")}/{GUIDANCE_NAME}',)
 
             def foreign(publishers: tuple[str, ...]) -> bool:
-                return len(publishers) > 1 or bool(publishers and publishers != ours)
+                return bool(set(publishers) - set(ours))
             if foreign(names):
-                self._say(f'fault: {len(names)} publishers on {topic} ({", ".join(names)}): '
+                count = len(named) + (nameless if self._nameless_since is not None
+                                      and now - self._nameless_since >= NAMELESS_GRACE_S
+                                      else 0)
+                self._say(f'fault: {count} publishers on {topic} ({", ".join(names)}): '
                           'only the guidance may command the risers')
             elif foreign(self._command_publishers):
                 self._say(f'cleared: {len(names)} publishers on {topic}')
@@ -389,6 +403,13 @@ class FlyMonitor(Node):
                 self._say(f'fault: a riser command not sent by the guidance: released '
                           f'{_released(msg)} ({msg.inputs_used} inputs used), stamp '
                           f'{stamp / 1e9:.3f} s; later ones are not reported')
+
+
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
+"""rclpy's node name of a publisher whose node has not been discovered yet."""
+NAMELESS_GRACE_S = 5.0
+"""How long a riser-command publisher may stay without a node name before it is reported
+(discovery completes within about a second here; judgment)."""
 
 
 def _stamp_ns(stamp: Any) -> int:

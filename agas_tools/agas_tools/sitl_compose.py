@@ -118,7 +118,7 @@ class GuardedExecutor:
         except Exception as error:
             self._log_traceback('a node raised')
             raise RunFailure(f'a node raised {type(error).__name__}: {error} (traceback in '
-                              'logs/traceback.log of the run directory)') from None
+                             'logs/traceback.log of the run directory)') from None
 
     def add_node(self, node: Node) -> None:
         """Add a node."""

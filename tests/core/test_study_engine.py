@@ -121,7 +121,7 @@ def test_a_bad_scheduler_address_is_one_line_and_exit_2(tmp_path, capsys):
                      str(tmp_path / 'x')])
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2
-        assert len(err) == 1 and err[0].startswith('agas montecarlo: --scheduler'), err
+        assert len(err) == 1 and err[0].startswith('agas montecarlo: error: --scheduler'), err
         assert needle in err[0]
     assert not (tmp_path / 'x').exists()
 

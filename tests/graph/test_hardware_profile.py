@@ -502,6 +502,18 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         return [d for d in listener.decisions() if d.stamp_ns > killed_ns and d.stamp_ns in sent]
 
     wait_for(lambda: len(after_restart()) > 10, 20.0, spin, 'decisions after the restart')
+    if checkpoint_mode == 'corrupt':  # the intruder's planner is a process of its own
+        restart_log = run_dir / 'logs' / 'guidance_controller.restart1.log'
+        refusal = f'fault: bad plan (plan {intruder["digest"]} is not the pinned plan'
+        report = f'fault: another plan on guidance/plan ({intruder["digest"]}'
+        assert fly.log_path is not None
+        fly_log = fly.log_path
+        foreign = 'fault: a riser command not sent by the guidance: released ABCD'
+        wait_for(lambda: restart_log.is_file()
+                 and any(line.startswith(refusal) for line in log_lines(restart_log))
+                 and report in fly_log.read_text() and foreign in fly_log.read_text(),
+                 60.0, spin, "the intruder's plan refused by the guidance, and agas fly's "
+                 'reports of that plan and of the foreign command')
     assert stop_fly(fly, signal.SIGTERM) == 0, fly.log_tail()
 
     assert fly.log_path is not None
@@ -674,10 +686,13 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
 
 
 def intrude(sandbox: RosSandbox, node: Node, drop: Drop, tmp_path: Path) -> dict[str, Any]:
-    """Another process publishes a plan (same target, track 300 m east) and a command."""
+    """Another process publishes a plan (same target, track and CARP 300 m east at the
+    release, back to the target at touchdown: a valid plan) and a command.
+    """
     record = read_plan_file(drop.plan_file)
     plan = record.plan
-    shifted = dataclasses.replace(plan, east_m=plan.east_m + 300.0,
+    taper = np.linspace(1.0, 0.0, plan.east_m.shape[-1])
+    shifted = dataclasses.replace(plan, east_m=plan.east_m + 300.0 * taper,
                                   carp_en_m=plan.carp_en_m + [300.0, 0.0])
     other = tmp_path / 'intruder_plan.json'
     write_plan_file(other, PlanRecord(shifted, record.origin, record.canopy, record.plan_id))

@@ -16,7 +16,7 @@ Conventions
   (direction 0) blows toward the south: ``east = -speed sin(dir)``,
   ``north = -speed cos(dir)``.
 
-The package holds three jobs, one module each: :mod:`.profile` (the look-up table
+The package holds three jobs, one module each: :mod:`.profiles` (the look-up table
 :class:`WindProfile` and the speed / direction conversions), :mod:`.sounding` (the sounding
 file format) and :mod:`.generators` (the Monte Carlo actual and forecast winds).
 """
@@ -27,7 +27,7 @@ from agas_sim_plant.wind.generators import (
     random_profiles,
     WindModelParams,
 )
-from agas_sim_plant.wind.profile import (
+from agas_sim_plant.wind.profiles import (
     direction_from_deg_of,
     FloatArray,
     wind_enu_from_speed_direction,

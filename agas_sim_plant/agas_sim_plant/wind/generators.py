@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
-from agas_sim_plant.wind.profile import FloatArray, wind_enu_from_speed_direction, WindProfile
+from agas_sim_plant.wind.profiles import FloatArray, wind_enu_from_speed_direction, WindProfile
 import numpy as np
 from numpy.typing import ArrayLike
 

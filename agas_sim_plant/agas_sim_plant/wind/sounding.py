@@ -28,7 +28,7 @@ import math
 from pathlib import Path
 import re
 
-from agas_sim_plant.wind.profile import (
+from agas_sim_plant.wind.profiles import (
     direction_from_deg_of,
     wind_enu_from_speed_direction,
     WindProfile,
