@@ -2,8 +2,7 @@
 # The README's test command: set up (idempotent), lint (ruff over the whole repository,
 # mypy over the packages, the example law, benchmarks/, scripts/ and tests/; configured in
 # pyproject.toml), then run all three test tiers (core, node graph, bags) and the
-# packages' ament lint, in two pytest workers. A lint or type error fails the run. Extra
-# arguments go to pytest (`-n 0`: one process).
+# packages' ament lint. A lint or type error fails the run. Extra arguments go to pytest.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/setup.sh"
@@ -16,6 +15,7 @@ mypy --no-error-summary agas_common/agas_common agas_sim_plant/agas_sim_plant \
   examples/agas_example_law/src benchmarks scripts tests
 # The second conftest module (pyproject.toml excludes it from the run above).
 mypy --no-error-summary --no-warn-unused-configs tests/bags/conftest.py
-# Two pytest workers (pytest-xdist), a test file per worker: module fixtures (one drop
-# flown for a file's tests) stay shared, and the graph tests of one file never overlap.
-exec python -m pytest -n 2 --dist loadfile "$@"
+# One process by default: two timing-sensitive node-graph tests (hardware profile) failed
+# under the load of a second worker. `-n 2 --dist loadgroup` (pytest-xdist) runs the
+# graph tiers one test at a time beside the other tiers (tests/conftest.py groups).
+exec python -m pytest "$@"
