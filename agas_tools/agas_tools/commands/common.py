@@ -159,6 +159,31 @@ def check_runs(runs: int, option: str = '--runs', *, chunked: bool = False) -> i
     return runs
 
 
+def add_engine_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--workers``, ``--scheduler`` and ``--chunk-size``: ``what`` flown on Dask."""
+    parser.add_argument('--workers', type=int, default=None, metavar='K',
+                        help=f'fly {what} in chunks on an embedded Dask LocalCluster of K '
+                             'worker processes (the same figures)')
+    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                        help='fly the chunks on the workers of a running Dask scheduler')
+    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
+                        help='drops per chunk on the workers (default 1000)')
+
+
+def engine_from_options(args: argparse.Namespace) -> Any:
+    """Return the Dask engine of :func:`add_engine_options`' options, or None (one process).
+
+    Raises ValueError (or the engine's error) on a bad option.
+    """
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise ValueError(f'--chunk-size must be >= 1, got {args.chunk_size}')
+    if args.workers is None and args.scheduler is None:
+        return None
+    from agas_tools.study_engine import engine_from_args
+
+    return engine_from_args(args.workers, args.scheduler)
+
+
 def add_force_option(parser: argparse.ArgumentParser, what: str) -> None:
     """Add ``--force``: the one flag, on every command that writes results, to overwrite."""
     parser.add_argument('--force', action='store_true',

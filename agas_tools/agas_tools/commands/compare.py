@@ -7,9 +7,11 @@ from pathlib import Path
 
 from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 from agas_tools.commands.common import (
+    add_engine_options,
     add_force_option,
     check_output,
     check_runs,
+    engine_from_options,
     scenario_config,
     StageBars,
 )
@@ -41,13 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--config', type=Path, metavar='JSON',
                         help='scenario distributions to override (as agas montecarlo)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
-    parser.add_argument('--workers', type=int, default=None, metavar='K',
-                        help='fly each law in chunks on an embedded Dask LocalCluster of K '
-                             'worker processes (the same rows)')
-    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
-                        help='fly the chunks on the workers of a running Dask scheduler')
-    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
-                        help='drops per chunk on the workers (default 1000)')
+    add_engine_options(parser, 'each law')
     add_force_option(parser, 'the results in --out')
     parser.set_defaults(func=run)
 
@@ -75,13 +71,7 @@ def run(args: argparse.Namespace) -> int:
         for law in laws:
             get_law(law).make_params(values[law], GuidanceParams())
         config = scenario_config(args)
-        if args.chunk_size is not None and args.chunk_size < 1:
-            raise ValueError(f'--chunk-size must be >= 1, got {args.chunk_size}')
-        engine = None
-        if args.workers is not None or args.scheduler is not None:
-            from agas_tools.study_engine import engine_from_args
-
-            engine = engine_from_args(args.workers, args.scheduler)
+        engine = engine_from_options(args)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 

@@ -8,9 +8,11 @@ import sys
 
 from agas_tools.commands.common import (
     add_config_options,
+    add_engine_options,
     add_force_option,
     check_output,
     check_runs,
+    engine_from_options,
     study_from_args,
 )
 from agas_tools.errors import UsageError
@@ -38,13 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument('--bootstrap-seed', type=int, default=None, metavar='S',
                         help='seed of the bootstrap resamples (default: --seed)')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
-    parser.add_argument('--workers', type=int, default=None, metavar='K',
-                        help='fly every cell in chunks on an embedded Dask LocalCluster of K '
-                             'worker processes (the same figures)')
-    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
-                        help='fly the chunks on the workers of a running Dask scheduler')
-    parser.add_argument('--chunk-size', type=int, default=None, metavar='DROPS',
-                        help='drops per chunk on the workers (default 1000)')
+    add_engine_options(parser, 'every cell')
     add_force_option(parser, 'the results in --out')
     add_config_options(parser)
     parser.set_defaults(func=run)
@@ -65,13 +61,7 @@ def run(args: argparse.Namespace) -> int:
         base = study_from_args(args)
         varies = [Vary.parse(text) for text in args.vary]
         n_cells = len(grid(base, varies))
-        if args.chunk_size is not None and args.chunk_size < 1:
-            raise ValueError(f'--chunk-size must be >= 1, got {args.chunk_size}')
-        engine = None
-        if args.workers is not None or args.scheduler is not None:
-            from agas_tools.study_engine import engine_from_args
-
-            engine = engine_from_args(args.workers, args.scheduler)
+        engine = engine_from_options(args)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     keys = [v.key for v in varies]
