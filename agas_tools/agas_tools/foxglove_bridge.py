@@ -33,6 +33,7 @@ forwarded as the CDR bytes they arrived in (raw subscriptions, no deserializatio
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import threading
 from typing import Any
 
@@ -181,7 +182,7 @@ class FoxgloveBridgeNode(Node):
             topic.latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
             topic.subscribed = True
         self.create_subscription(message_class(topic.type_name), topic.name,
-                                 lambda data, t=topic: self._forward(t, data), qos, raw=True)
+                                 functools.partial(self._forward, topic), qos, raw=True)
 
     # ------------------------------------------------------------------ messages
 

@@ -48,13 +48,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime, timezone
+import functools
 import importlib
 import json
 from pathlib import Path
 import struct
 import sys
 import time
-from typing import Any, Callable
+from typing import Any
 
 from agas_common.conventions import (
     NAMESPACE,
@@ -404,11 +405,8 @@ class BagRecorderNode(Node):
 
     # -- subscriptions -----------------------------------------------------------------
     def _subscribe(self, topic: _Topic) -> None:
-        callback: Callable[[bytes], None]
-        if topic.relative == TOPIC_CLOCK:
-            callback = lambda data, t=topic: self._on_clock(t, data)  # noqa: E731
-        else:
-            callback = lambda data, t=topic: self._on_message(t, data)  # noqa: E731
+        handler = self._on_clock if topic.relative == TOPIC_CLOCK else self._on_message
+        callback = functools.partial(handler, topic)
         topic.subscription = self.create_subscription(
             topic.message_class, topic.name, callback, topic.qos, raw=True)
 

@@ -157,7 +157,8 @@ class VisualizationNode(Node):
         self._plan, self._origin = msg, origin
         header = self._header(msg.header.stamp)
         self._plan_pub.publish(Path(header=header,
-                                    poses=[_pose(*p, header) for p in points]))
+                                    poses=[_pose(east, north, up, header)
+                                           for east, north, up in points]))
         self._publish_markers(msg.header.stamp)
 
     def _on_fix(self, msg: NavSatFix) -> None:
@@ -224,17 +225,20 @@ class VisualizationNode(Node):
         if plan is None:
             return
         status = self._status
-        decided = status is not None and stamp_to_ns(status.header.stamp) >= 0 \
-            and math.isfinite(status.cone_radius_m)
+        planned_en_m: tuple[float, float] | None = None
+        altitude_m = cone_radius_m = error_m = math.nan  # no decision yet: nothing to show
+        if status is not None and stamp_to_ns(status.header.stamp) >= 0 \
+                and math.isfinite(status.cone_radius_m):
+            planned_en_m = (status.planned_east_m, status.planned_north_m)
+            altitude_m, cone_radius_m = status.altitude_m, status.cone_radius_m
+            error_m = status.error_m
         specs = drop_markers(
             target_en_m=(plan.target_east_m, plan.target_north_m),
             ground_radius_m=self._ground_radius_m,
             carp_en_m=(plan.carp_east_m, plan.carp_north_m),
             release_altitude_m=plan.release_altitude_m,
-            planned_en_m=(status.planned_east_m, status.planned_north_m) if decided else None,
-            altitude_m=status.altitude_m if decided else math.nan,
-            cone_radius_m=status.cone_radius_m if decided else math.nan,
-            error_m=status.error_m if decided else math.nan,
+            planned_en_m=planned_en_m, altitude_m=altitude_m, cone_radius_m=cone_radius_m,
+            error_m=error_m,
             landing_enu_m=self._landing_enu_m)
         self._markers_pub.publish(marker_array(specs, self._header(stamp)))
 

@@ -56,16 +56,16 @@ def run(args: argparse.Namespace) -> int:
     def fail(text: str) -> int:
         raise UsageError(text)
 
-    defaults = PlannerNodeConfig.__dataclass_fields__
+    defaults = PlannerNodeConfig  # its class attributes are the fields' defaults
     low_m, high_m = RELEASE_ALTITUDE_RANGE_M
     if not low_m <= args.release_altitude <= high_m:
         return fail(f'--release-altitude must be in [{low_m:g}, {high_m:g}] m, got '
                     f'{args.release_altitude}')
     check_output(args.out, '--out', force=args.force)
-    origin = args.origin or [defaults[name].default for name in (
-        'origin_latitude_deg', 'origin_longitude_deg', 'origin_altitude_m')]
+    origin = args.origin or [defaults.origin_latitude_deg, defaults.origin_longitude_deg,
+                             defaults.origin_altitude_m]
     ground_msl_m = (args.ground_msl if args.ground_msl is not None
-                    else defaults['ground_msl_m'].default)
+                    else defaults.ground_msl_m)
     try:
         cfg = PlannerNodeConfig(
             forecast_wind_file=str(args.sounding), plan_id=args.plan_id, canopy=args.canopy,

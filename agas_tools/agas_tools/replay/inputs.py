@@ -185,12 +185,12 @@ def load_replay_input(path: str | os.PathLike[str], namespace: str | None = None
             for item in raw:
                 if not isinstance(item, Message):
                     continue
-                channel = raw.bag.channels.get(item.channel_id)
-                if channel is None or channel.topic not in wanted:
+                defined = raw.bag.channels.get(item.channel_id)
+                if defined is None or defined.topic not in wanted:
                     continue
-                relative = wanted[channel.topic]
+                relative = wanted[defined.topic]
                 records.append(_record(relative, types[relative], item,
-                                       raw.bag.schemas.get(channel.schema_id), channel,
+                                       raw.bag.schemas.get(defined.schema_id), defined,
                                        checked, hashes))
             records.sort(key=lambda r: r.log_time_ns)
             note = f'{path} is incomplete ({raw.bag.error}); replaying what was read'

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import asdict, dataclass, field, replace
+import functools
 import json
 import math
 import os
@@ -198,10 +199,10 @@ class ReplayNode(Node):
             TOPIC_PLAN: self.create_publisher(PlannedTrajectory, TOPIC_PLAN, QOS_PLAN),
         }
         self.command_sub = self.create_subscription(
-            RiserCommand, TOPIC_RISER_COMMAND,
-            lambda data: on_answer(TOPIC_RISER_COMMAND, data), QOS_ANSWERS, raw=True)
+            RiserCommand, TOPIC_RISER_COMMAND, functools.partial(on_answer, TOPIC_RISER_COMMAND),
+            QOS_ANSWERS, raw=True)
         self.status_sub = self.create_subscription(
-            GuidanceStatus, TOPIC_STATUS, lambda data: on_answer(TOPIC_STATUS, data),
+            GuidanceStatus, TOPIC_STATUS, functools.partial(on_answer, TOPIC_STATUS),
             QOS_ANSWERS, raw=True)
         self.parameters_client = self.create_client(
             GetParameters, f'{guidance_name}/get_parameters')
@@ -301,7 +302,7 @@ class Replayer:
         return data, plan_msg, params
 
     def _start_guidance(self, env: Mapping[str, str], namespace: str,
-                        params: Mapping[str, Any], work: Path) -> None:
+                        params: Mapping[str, Any], work: Path) -> ManagedProcess:
         params_file = work / 'guidance_replay.yaml'
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(params)}},
                                               sort_keys=False), encoding='utf-8')
@@ -310,6 +311,7 @@ class Replayer:
                str(guidance_config_file()), '--params-file', str(params_file)]
         self.guidance = ManagedProcess(GUIDANCE_NAME, cmd, env,
                                        log_path=work / f'{GUIDANCE_NAME}.log')
+        return self.guidance
 
     def _check_alone(self) -> None:
         """Refuse a domain on which some other node listens to the fixes or commands.
@@ -634,8 +636,8 @@ class Replayer:
                                        self._on_answer, HEADING_MESSAGES[data.heading_source])
                 self.executor = SingleThreadedExecutor(context=context)
                 self.executor.add_node(self.node)
-                self._start_guidance(env, data.namespace, params, work)
-                self.say(f'guidance node pid {self.guidance.pid} on ROS domain '
+                guidance = self._start_guidance(env, data.namespace, params, work)
+                self.say(f'guidance node pid {guidance.pid} on ROS domain '
                          f'{lease.domain_id}')
                 self._wait(self.node.graph_ready, 'the guidance node to join the replay')
                 self._domain_id = lease.domain_id
