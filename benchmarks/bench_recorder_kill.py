@@ -2,9 +2,9 @@
 
 The recorder is SIGKILLed mid-drop, with and without a busy core.
 
-Issue 16 (item 5): a SIGKILLed recorder lost 18-28 s of sim time at --rate 0 because it
-fell behind the graph. Now the plant does not integrate past a step the recorder has not
-acknowledged (recorder ``ack_topic``, plant ``step_ack_topic``). For each case this runs
+A recorder that falls behind the graph loses the sim time it has not yet written, so
+the plant does not integrate past a step the recorder has not acknowledged (recorder
+``ack_topic``, plant ``step_ack_topic``). For each case this runs
 `agas sitl --seed S --record BAG`, SIGKILLs the recorder once the bag has KILL_AT bytes,
 recovers the bag (`agas bag recover`), and prints, per loop stream, the sim time between
 where the plant stopped (its log: "stopped at step k (t ...)") and the stream's last

@@ -1,6 +1,6 @@
 """Benchmark: a Monte Carlo study on 1 and 2 Dask workers, and the client's peak memory.
 
-Issue 14, item 4: 100,000 drops with 1 and with 2 workers on this 2-core machine (goal:
+Goals: 100,000 drops with 1 and with 2 workers on this 2-core machine (goal:
 >= 1.7x), and the client's peak RSS at 10,000 and at 100,000 drops (goal: within 20 %).
 Each study runs in its own process, as `agas montecarlo --runs N --seed 1 --workers K
 --out DIR --quiet` would (an embedded LocalCluster of K worker processes, chunks of

@@ -5,7 +5,7 @@ engine lands only if the checks refuse no clean fix. This flies N drops of
 ``draw_scenario(1..N)`` with the batch engine, feeds every recorded fix (with the
 covariance the GPS emulator publishes, SA on or off) through ``FixCheck`` as a GUIDING
 drop, and prints the drops with a refused fix (stamp-order refusals of the recorder's
-padding after touchdown aside). Measured (issue 16): 0 of 600.
+padding after touchdown aside). Expected: 0 of 600.
 
     python benchmarks/scan_data_checks.py 600
 """

@@ -237,7 +237,7 @@ def test_heading_missing_nan_stale_out_of_order_and_resume() -> None:
     assert heading.check(0.0) == HeadingVerdict(False, Fault.NO_HEADING, heading.check(0.0)
                                                 .heading_deg)
     assert math.isnan(heading.check(0.0).heading_deg)
-    # Outside [0, 360): refused (BAD_HEADING), not wrapped (issue 16).
+    # Outside [0, 360): refused (BAD_HEADING), not wrapped.
     for t, value in ((0.1, 370.0), (0.2, 720.0), (0.3, -720.0), (0.4, 1e300), (0.5, 360.0),
                      (0.6, -1e-9)):
         assert heading.update(value, t, t).faults == Fault.BAD_HEADING

@@ -1,10 +1,10 @@
-"""Core tier: plausibility in the data gate (issue 16, item 1): no gas on implausible data.
+"""Core tier: plausibility in the data gate: no gas on implausible data.
 
-Each of the issue's scenarios is a fix / heading stream decided fix by fix the way the
+Each scenario is a fix / heading stream decided fix by fix the way the
 hardware guidance does (``FixCheck`` with the fix's covariance and the GUIDING flag,
 ``HeadingCheck``, ``gate``, then the :class:`GuidanceController` core, armed at the
 start): with the checks it spends 0 inputs and reports its fault bit; through the gate
-as it was before issue 16 (no plausibility checks, headings wrapped) the same stream
+without the plausibility checks (no age or accuracy check, headings wrapped) the same stream
 spends gas, so each test can fail. Clean flights are unchanged: a clean stream on the
 plan spends nothing either way, and the project's realistic synthetic flights
 (``tests/support/synthetic_flight.py``) still steer, with no fix refused while GUIDING
@@ -50,7 +50,7 @@ LATENCY_S = 0.05
 H_ACC_M = 2.5
 COVARIANCE_DIAGONAL_KNOWN = 2
 OLD_GATE = DataCheckParams(max_fix_age_s=1e9, max_horizontal_sd_m=1e9)
-"""The gate before issue 16: no age or accuracy check (and no GUIDING checks, below)."""
+"""The gate without plausibility checks: no age or accuracy check (no GUIDING checks, below)."""
 
 
 @dataclass
@@ -115,7 +115,7 @@ def on_plan(record: PlanRecord, rate_hz: float, seed: int = 7, from_m: float = 1
 
 
 def fly(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
-    """Decide a stream as the hardware guidance does (``old``: the gate before issue 16)."""
+    """Decide a stream as the hardware guidance does (``old``: without plausibility checks)."""
     params = OLD_GATE if old else DataCheckParams()
     control = GuidanceController(record.plan, record.origin, GuidanceParams(),
                                  phases=FlightPhaseParams())

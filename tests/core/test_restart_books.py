@@ -1,4 +1,4 @@
-"""Core tier: restarts never stop guidance (issue 16, item 3): the books of a restart.
+"""Core tier: restarts never stop guidance: the books of a restart.
 
 Facts: the input count resumed is the larger of the checkpoint's and the reported one,
 and the whole budget when neither is known (a corrupt checkpoint, nothing reporting);

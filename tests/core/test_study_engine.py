@@ -1,6 +1,6 @@
 """Core tier: studies in chunks on Dask workers give the single-process study's rows.
 
-Issue 14: the rows are bit-identical whatever the engine, the number of workers or the
+The rows are bit-identical whatever the engine, the number of workers or the
 chunk size; drops.parquet holds drops.csv's columns and values; a bad scheduler address
 is one line and exit 2; a worker killed mid-study loses or duplicates nothing; the
 README's `dask scheduler` / `dask worker` / `agas montecarlo --scheduler` lines work.

@@ -129,7 +129,7 @@ def fly_log(sandbox: RosSandbox, listener: tuple[Node, Callable[[], None]], tmp_
     stop_fly(fly)
     # /clock is a topic of its own (rclpy's time source takes it best effort): the node may
     # take a fix or a compass message before the clock ticks sent ahead of it and refuse
-    # it for its stamp (seen for the first fix, and a few times in a few thousand). Such a
+    # it for its stamp (most likely for the first fix). Such a
     # decision releases nothing; a refused fix's status has the receive time, not the
     # fix's stamp: the phase checks below use the fixes answered with their stamp.
     refused = [i for i, st in enumerate(statuses)

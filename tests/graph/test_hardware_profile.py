@@ -452,8 +452,8 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     With ``--law wind_ipp`` the law flies on the driver topics and its own state (the wind
     filter) is checkpointed: the restarted node decides as the core resumed from it; that
     run uses the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in
-    the run directory). ``corrupt``: the checkpoint is corrupted while the node is down
-    (issue 16): the restarted node moves it aside and resumes with the input count agas
+    the run directory). ``corrupt``: the checkpoint is corrupted while the node is down:
+    the restarted node moves it aside and resumes with the input count agas
     fly heard; agas fly flies on. That run also has an intruder publish another plan
     (the same target, the track shifted 300 m) and a riser command: the pinned plan flies
     on, the plan is refused once, and agas fly reports the second command publisher and

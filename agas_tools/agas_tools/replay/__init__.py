@@ -37,8 +37,7 @@ Pairing of fix and heading (``--pairing``):
   comes at the tick that made it due; the same bag gives the same commands and statuses
   at the same log times. The decision of a fix is the first status after it that is not
   a stale-fix report of the timer. Each decision's status names the heading used; should
-  one have used another (seen about once in 60 replays on two loaded cores before ticks
-  were synchronized too), the replay starts again from the beginning with a fresh node,
+  one have used another, the replay starts again from the beginning with a fresh node,
   up to :data:`MAX_ATTEMPTS` times.
 * ``auto``: ``stamp`` if the bag holds recorded riser commands, else ``latest``.
 
