@@ -35,23 +35,17 @@ def cone_radius_m(
     """
     Radius of the tolerance cone at the given heights.
 
-    Parameters
-    ----------
-    altitude_m
-        current height above the target ground level (ENU up), m; shape (N,)
-        or anything broadcastable with ``release_altitude_m``.
-    release_altitude_m
-        planned release height of each drop (the top of the cone), m.
-        A non-positive release height gives a degenerate cone: the top radius above
-        the ground, the ground radius at or below it.
-    top_radius_m
-        radius at (and above) the release height, m.
-    ground_radius_m
-        radius at (and below) ground level, m.
+    Args:
+        altitude_m: current height above the target ground level (ENU up), m; shape (N,)
+            or anything broadcastable with ``release_altitude_m``.
+        release_altitude_m: planned release height of each drop (the top of the cone), m.
+            A non-positive release height gives a degenerate cone: the top radius above
+            the ground, the ground radius at or below it.
+        top_radius_m: radius at (and above) the release height, m.
+        ground_radius_m: radius at (and below) ground level, m.
 
-    Returns
-    -------
-    The cone radius, m, broadcast shape of the inputs.  NaN where an input is NaN.
+    Returns:
+        The cone radius, m, broadcast shape of the inputs.  NaN where an input is NaN.
 
     """
     altitude = np.asarray(altitude_m, dtype=np.float64)

@@ -203,15 +203,12 @@ def describe(faults: int) -> str:
     """
     Return the human-readable list of the active faults, e.g. ``'no fix; stale fix'``.
 
-    Parameters
-    ----------
-    faults
-        bitwise OR of :class:`Fault` bits (a plain int is fine).
+    Args:
+        faults: bitwise OR of :class:`Fault` bits (a plain int is fine).
 
-    Returns
-    -------
-    The texts of the set bits in bit order, joined by ``'; '``; ``''`` for no fault.
-    Bits that are not a known fault are listed as ``'unknown fault bits 0x...'``.
+    Returns:
+        The texts of the set bits in bit order, joined by ``'; '``; ``''`` for no fault.
+        Bits that are not a known fault are listed as ``'unknown fault bits 0x...'``.
 
     """
     value = int(faults)
@@ -238,100 +235,88 @@ class DataCheckParams:
     """
     Thresholds of the data checks (defaults for the AGAS C-9 / G-12 drops).
 
-    Attributes
-    ----------
-    fix_timeout_s
-        a fix stream with no accepted fix for longer than this is stale, s.
-        3 s: a 1-5 Hz receiver that has missed about 3 fixes in a row (3-15 fixes);
-        at 1 Hz that is 3 decisions, about 23 m of descent at 7.6 m/s.
-    heading_timeout_s
-        a heading older than this (receive clock) is not used, s.  2 s: the
-        compass runs at least as fast as the 1 s control period, so 2 missed samples.
-    max_future_s
-        tolerance of a stamp ahead of the receive clock, s.  0.5 s covers clock
-        offset between the receiver's stamp and the node's clock on one machine or
-        with NTP; a larger lead is a wrong clock.
-    max_speed_m_s
-        bound on the canopy's 3-D ground speed, m/s.  40 m/s bounds descent + glide
-        + wind (triangle inequality): descent <= 10 m/s (7.6 m/s at sea level,
-        paper p. 3; ~10 m/s at 6 km where the density is ~55 %), glide airspeed
-        <= 10 m/s (glide ratio up to ~1, paper Fig. 15), wind <= 20 m/s (~40 kn
-        aloft, above what a round-canopy airdrop is planned in).
-    jump_allowance_m
-        GPS error allowance added to the speed bound, m.  150 m: the difference of
-        two SA-on fixes with independent errors has a per-axis standard deviation of
-        sqrt(2) * 33.2 m = 46.9 m (the SA-on model of ``agas_sensors.gps``), so
-        150 m is ~3.2 sigma of it, and about the 98th percentile of its 3-D length.
-        Consecutive SA-on fixes are strongly correlated (a ~60 s correlation time),
-        so a real 1 Hz track moves a few metres per fix and never comes close;
-        SA-off errors are ten times smaller.
-    jump_confirm_fixes
-        consecutive mutually consistent rejected fixes after which the jump
-        reference moves to them (see the module docstring), count >= 2.
-    target_tolerance_m
-        a plan whose target differs from the configured target by more than this
-        is for another target, m.  1 m: plans are computed, not measured, so the
-        target round-trips exactly; any difference means another configuration.
-    max_fix_age_s
-        a fix stamped more than this before the receive clock is too old (OLD_FIX),
-        s.  2 s: a driver stamps a fix within tens of milliseconds of its epoch and
-        the guidance decides at 1 Hz, so two control periods of latency is a wrong
-        or replayed stamp, not a slow link (judgment).
-    max_horizontal_sd_m
-        a fix whose horizontal 1-sigma error, the semi-major axis of the east-north
-        block of ``position_covariance``, exceeds this is too poor (POOR_ACCURACY), m;
-        read only when ``position_covariance_type`` is not UNKNOWN.  50 m: above the
-        SA-on model's 33.2 m per axis (the worst receiver the paper's guidance was
-        designed with, ``agas_sensors.gps``), and above the tolerance cone's 18 m
-        ground radius several times over (judgment).
-    height_margin_m
-        while GUIDING a fix must be between ``-height_margin_m`` and the plan's top
-        plus this above the target (HEIGHT_RANGE), m.  300 m: the margin the phase
-        detection allows above the plan's top (``FlightPhaseParams.top_margin_m``),
-        drop-zone relief and GPS vertical error below (judgment).
-    frozen_altitude_s, frozen_altitude_m
-        while GUIDING, an altitude that varies by at most ``frozen_altitude_m`` over
-        ``frozen_altitude_s`` is frozen (FROZEN_ALTITUDE): a 2-D fix holds the last
-        altitude, a canopy descends 2-12 m/s.  3 s and 0.1 m: 6 m of descent at the
-        slowest canopy, and a receiver's vertical noise alone moves it by more
-        (judgment).
-    canopy_airspeed_max_m_s
-        the canopy's largest horizontal airspeed, m/s.  8 m/s: one input raises the
-        C-9's glide ratio to about 1.0 at a 7.6 m/s descent (Dellicker, Benney &
-        Brown 2001, Fig. 15, as summarized in /work/shared/REFERENCE.md).
-    wind_error_max_m_s
-        the largest difference between the actual wind and the plan's forecast wind,
-        m/s.  5 m/s (judgment: a forecast a few hours old at the low levels a
-        canopy flies).  While GUIDING, the horizontal velocity of the fixes relative
-        to the plan's drift at their height (the forecast wind the plan was made in)
-        must not exceed ``canopy_airspeed_max_m_s + wind_error_max_m_s`` plus the GPS
-        allowance (below): from fix to fix (else FIX_JUMP) and over
-        ``speed_baseline_s`` (else TOO_FAST).
-    speed_baseline_s
-        baseline of the walk-off check (TOO_FAST), s.  3 s: 15 fixes at 5 Hz,
-        3 at 1 Hz (judgment).
-    max_vertical_speed_m_s
-        while GUIDING, the fix-to-fix vertical speed bound (FIX_JUMP), m/s.  15 m/s:
-        above the 12 m/s fastest main-canopy descent of the phase detection
-        (judgment).
-    motion_sigmas
-        the GPS allowance of the motion-model checks, in standard deviations of the
-        difference of two fixes: ``motion_sigmas * sqrt(2) * sd`` with ``sd`` the
-        larger horizontal sd of the fix's covariance (``unknown_sd_m`` when it is
-        UNKNOWN); the vertical allowance uses the vertical sd.  5 (judgment: the
-        SITL's white SA-off error, 9.9 m per axis, then needs a 5-sigma error to be
-        refused).
-    unknown_sd_m
-        per-axis sd assumed for a fix without a covariance, m.  33.2 m: the SA-on
-        model's, the worst the guidance was designed for, so a receiver that does
-        not report its accuracy is never refused for its ordinary noise; a lone
-        40 m glitch then passes the motion-model check (report the covariance).
+    Attributes:
+        fix_timeout_s: a fix stream with no accepted fix for longer than this is stale, s.
+            3 s: a 1-5 Hz receiver that has missed about 3 fixes in a row (3-15 fixes);
+            at 1 Hz that is 3 decisions, about 23 m of descent at 7.6 m/s.
+        heading_timeout_s: a heading older than this (receive clock) is not used, s.  2 s: the
+            compass runs at least as fast as the 1 s control period, so 2 missed samples.
+        max_future_s: tolerance of a stamp ahead of the receive clock, s.  0.5 s covers clock
+            offset between the receiver's stamp and the node's clock on one machine or
+            with NTP; a larger lead is a wrong clock.
+        max_speed_m_s: bound on the canopy's 3-D ground speed, m/s.  40 m/s bounds descent + glide
+            + wind (triangle inequality): descent <= 10 m/s (7.6 m/s at sea level,
+            paper p. 3; ~10 m/s at 6 km where the density is ~55 %), glide airspeed
+            <= 10 m/s (glide ratio up to ~1, paper Fig. 15), wind <= 20 m/s (~40 kn
+            aloft, above what a round-canopy airdrop is planned in).
+        jump_allowance_m:
+            GPS error allowance added to the speed bound, m.  150 m: the difference of
+            two SA-on fixes with independent errors has a per-axis standard deviation of
+            sqrt(2) * 33.2 m = 46.9 m (the SA-on model of ``agas_sensors.gps``), so
+            150 m is ~3.2 sigma of it, and about the 98th percentile of its 3-D length.
+            Consecutive SA-on fixes are strongly correlated (a ~60 s correlation time),
+            so a real 1 Hz track moves a few metres per fix and never comes close;
+            SA-off errors are ten times smaller.
+        jump_confirm_fixes: consecutive mutually consistent rejected fixes after which the jump
+            reference moves to them (see the module docstring), count >= 2.
+        target_tolerance_m:
+            a plan whose target differs from the configured target by more than this
+            is for another target, m.  1 m: plans are computed, not measured, so the
+            target round-trips exactly; any difference means another configuration.
+        max_fix_age_s: a fix stamped more than this before the receive clock is too old (OLD_FIX),
+            s.  2 s: a driver stamps a fix within tens of milliseconds of its epoch and
+            the guidance decides at 1 Hz, so two control periods of latency is a wrong
+            or replayed stamp, not a slow link (judgment).
+        max_horizontal_sd_m:
+            a fix whose horizontal 1-sigma error, the semi-major axis of the east-north
+            block of ``position_covariance``, exceeds this is too poor (POOR_ACCURACY), m;
+            read only when ``position_covariance_type`` is not UNKNOWN.  50 m: above the
+            SA-on model's 33.2 m per axis (the worst receiver the paper's guidance was
+            designed with, ``agas_sensors.gps``), and above the tolerance cone's 18 m
+            ground radius several times over (judgment).
+        height_margin_m:
+            while GUIDING a fix must be between ``-height_margin_m`` and the plan's top
+            plus this above the target (HEIGHT_RANGE), m.  300 m: the margin the phase
+            detection allows above the plan's top (``FlightPhaseParams.top_margin_m``),
+            drop-zone relief and GPS vertical error below (judgment).
+        frozen_altitude_s, frozen_altitude_m:
+            while GUIDING, an altitude that varies by at most ``frozen_altitude_m`` over
+            ``frozen_altitude_s`` is frozen (FROZEN_ALTITUDE): a 2-D fix holds the last
+            altitude, a canopy descends 2-12 m/s.  3 s and 0.1 m: 6 m of descent at the
+            slowest canopy, and a receiver's vertical noise alone moves it by more
+            (judgment).
+        canopy_airspeed_max_m_s:
+            the canopy's largest horizontal airspeed, m/s.  8 m/s: one input raises the
+            C-9's glide ratio to about 1.0 at a 7.6 m/s descent (Dellicker, Benney &
+            Brown 2001, Fig. 15, as summarized in /work/shared/REFERENCE.md).
+        wind_error_max_m_s:
+            the largest difference between the actual wind and the plan's forecast wind,
+            m/s.  5 m/s (judgment: a forecast a few hours old at the low levels a
+            canopy flies).  While GUIDING, the horizontal velocity of the fixes relative
+            to the plan's drift at their height (the forecast wind the plan was made in)
+            must not exceed ``canopy_airspeed_max_m_s + wind_error_max_m_s`` plus the GPS
+            allowance (below): from fix to fix (else FIX_JUMP) and over
+            ``speed_baseline_s`` (else TOO_FAST).
+        speed_baseline_s: baseline of the walk-off check (TOO_FAST), s.  3 s: 15 fixes at 5 Hz,
+            3 at 1 Hz (judgment).
+        max_vertical_speed_m_s:
+            while GUIDING, the fix-to-fix vertical speed bound (FIX_JUMP), m/s.  15 m/s:
+            above the 12 m/s fastest main-canopy descent of the phase detection
+            (judgment).
+        motion_sigmas: the GPS allowance of the motion-model checks, in standard deviations of the
+            difference of two fixes: ``motion_sigmas * sqrt(2) * sd`` with ``sd`` the
+            larger horizontal sd of the fix's covariance (``unknown_sd_m`` when it is
+            UNKNOWN); the vertical allowance uses the vertical sd.  5 (judgment: the
+            SITL's white SA-off error, 9.9 m per axis, then needs a 5-sigma error to be
+            refused).
+        unknown_sd_m: per-axis sd assumed for a fix without a covariance, m.  33.2 m: the SA-on
+            model's, the worst the guidance was designed for, so a receiver that does
+            not report its accuracy is never refused for its ordinary noise; a lone
+            40 m glitch then passes the motion-model check (report the covariance).
 
-    Raises
-    ------
-    ValueError
-        naming the field, for a non-finite or non-positive value (or a
-        ``jump_confirm_fixes`` that is not an integer >= 2).
+    Raises:
+        ValueError: naming the field, for a non-finite or non-positive value (or a
+            ``jump_confirm_fixes`` that is not an integer >= 2).
 
     """
 
@@ -377,12 +362,9 @@ class FixVerdict:
     """
     Result of checking one fix.
 
-    Attributes
-    ----------
-    usable
-        True if the guidance may decide from this fix.
-    faults
-        the fix faults found (:data:`FIX_FAULTS` bits); NONE when usable.
+    Attributes:
+        usable: True if the guidance may decide from this fix.
+        faults: the fix faults found (:data:`FIX_FAULTS` bits); NONE when usable.
 
     """
 
@@ -395,15 +377,11 @@ class HeadingVerdict:
     """
     Whether a heading is available for a decision.
 
-    Attributes
-    ----------
-    usable
-        True if the guidance may use ``heading_deg``.
-    faults
-        NO_HEADING, BAD_HEADING or STAMP_ORDER when not usable, NONE otherwise.
-    heading_deg
-        the heading to use, degrees clockwise from north in [0, 360); NaN when not
-        usable (so it can go to ``guidance_step`` with ``valid=False`` as it is).
+    Attributes:
+        usable: True if the guidance may use ``heading_deg``.
+        faults: NO_HEADING, BAD_HEADING or STAMP_ORDER when not usable, NONE otherwise.
+        heading_deg: the heading to use, degrees clockwise from north in [0, 360); NaN when not
+            usable (so it can go to ``guidance_step`` with ``valid=False`` as it is).
 
     """
 
@@ -460,15 +438,11 @@ class PlanEnvelope:
     """
     What the plausibility checks need of the plan flown (one drop).
 
-    Attributes
-    ----------
-    top_m
-        the plan's release height above the target, m.
-    altitude_m
-        (K,) heights of the plan's points, increasing, m.
-    drift_en_m_s
-        (K, 2) the plan's ground velocity (east, north) at those heights, m/s: the
-        forecast wind the plan drifts in.
+    Attributes:
+        top_m: the plan's release height above the target, m.
+        altitude_m: (K,) heights of the plan's points, increasing, m.
+        drift_en_m_s: (K, 2) the plan's ground velocity (east, north) at those heights, m/s: the
+            forecast wind the plan drifts in.
 
     """
 
@@ -539,16 +513,12 @@ class FixCheck:
     """
     Stateful checks of one fix stream (one per drop); see the module docstring.
 
-    Parameters
-    ----------
-    params
-        thresholds.
-    start_s
-        receive-clock time the start grace begins, s; None = the first call of
-        :meth:`check` or :meth:`stale`.
-    last_stamp_s
-        stamp of the last fix decided before a restart (from the checkpoint), s:
-        fixes stamped at or before it are refused as out of order.  None = none.
+    Args:
+        params: thresholds.
+        start_s: receive-clock time the start grace begins, s; None = the first call of
+            :meth:`check` or :meth:`stale`.
+        last_stamp_s: stamp of the last fix decided before a restart (from the checkpoint), s:
+            fixes stamped at or before it are refused as out of order.  None = none.
 
     """
 
@@ -628,36 +598,25 @@ class FixCheck:
 
         Never raises.
 
-        Parameters
-        ----------
-        status
-            ``NavSatFix.status.status`` (-2 UNKNOWN, -1 NO_FIX, 0 FIX, 1 SBAS, 2 GBAS);
-            anything but an integer counts as UNKNOWN.
-        lat_deg
-            geodetic latitude, degrees north.
-        lon_deg
-            longitude, degrees east.
-        alt_m
-            WGS84 ellipsoidal height, m.
-        stamp_s
-            ``header.stamp`` of the fix, s.
-        now_s
-            receive clock (the node's clock, sim time in the SITL), s.
-        enu_m
-            (3,) or (1, 3) the same fix in the plan's ENU frame, m, if the caller
-            converted it; used for the jump distance.  None: a local tangent plane.
-        position_covariance
-            ``NavSatFix.position_covariance`` (9 numbers, ENU, m^2).
-        covariance_type
-            ``NavSatFix.position_covariance_type``; UNKNOWN (0, the default): not read.
-        guiding
-            True while the drop is GUIDING: the plan-relative checks apply (height
-            range, frozen altitude, the motion model; they need ``enu_m`` and
-            :meth:`set_plan`).
+        Args:
+            status: ``NavSatFix.status.status`` (-2 UNKNOWN, -1 NO_FIX, 0 FIX, 1 SBAS, 2 GBAS);
+                anything but an integer counts as UNKNOWN.
+            lat_deg: geodetic latitude, degrees north.
+            lon_deg: longitude, degrees east.
+            alt_m: WGS84 ellipsoidal height, m.
+            stamp_s: ``header.stamp`` of the fix, s.
+            now_s: receive clock (the node's clock, sim time in the SITL), s.
+            enu_m: (3,) or (1, 3) the same fix in the plan's ENU frame, m, if the caller
+                converted it; used for the jump distance.  None: a local tangent plane.
+            position_covariance: ``NavSatFix.position_covariance`` (9 numbers, ENU, m^2).
+            covariance_type:
+                ``NavSatFix.position_covariance_type``; UNKNOWN (0, the default): not read.
+            guiding: True while the drop is GUIDING: the plan-relative checks apply (height
+                range, frozen altitude, the motion model; they need ``enu_m`` and
+                :meth:`set_plan`).
 
-        Returns
-        -------
-        The verdict: usable, or not with the fault bits.
+        Returns:
+            The verdict: usable, or not with the fault bits.
 
         """
         params = self.params
@@ -836,10 +795,8 @@ class HeadingCheck:
 
     Call :meth:`update` on every heading message and :meth:`check` at each decision.
 
-    Parameters
-    ----------
-    params
-        thresholds.
+    Args:
+        params: thresholds.
 
     """
 
@@ -854,19 +811,14 @@ class HeadingCheck:
         """
         Check one heading message and remember it; never raises.
 
-        Parameters
-        ----------
-        heading_deg
-            compass heading of body x, degrees clockwise from north; None or NaN if
-            the message carried none.
-        stamp_s
-            stamp of the message, s.
-        now_s
-            receive clock, s.
+        Args:
+            heading_deg: compass heading of body x, degrees clockwise from north; None or NaN if
+                the message carried none.
+            stamp_s: stamp of the message, s.
+            now_s: receive clock, s.
 
-        Returns
-        -------
-        The verdict for this message (as :meth:`check` at ``now_s`` would give).
+        Returns:
+            The verdict for this message (as :meth:`check` at ``now_s`` would give).
 
         """
         heading = math.nan if heading_deg is None else _finite_float(heading_deg)
@@ -942,25 +894,19 @@ def check_plan_target(
     """
     Check the target of an already parsed single-drop plan (the last step of check_plan).
 
-    Parameters
-    ----------
-    plan
-        the N = 1 plan, e.g. from :func:`agas_guidance.planner.plan_from_dict`.
-    expected_target_en_m
-        (2,) configured target, ENU (east, north), m; None = accept any target.
-    tolerance_m
-        largest accepted distance between the plan's target and the configured one, m.
+    Args:
+        plan: the N = 1 plan, e.g. from :func:`agas_guidance.planner.plan_from_dict`.
+        expected_target_en_m:
+            (2,) configured target, ENU (east, north), m; None = accept any target.
+        tolerance_m: largest accepted distance between the plan's target and the configured one, m.
 
-    Returns
-    -------
-    ``(faults, message)``: NONE and ``''`` when the target is accepted; otherwise
-    BAD_PLAN and the reason.
+    Returns:
+        ``(faults, message)``: NONE and ``''`` when the target is accepted; otherwise
+        BAD_PLAN and the reason.
 
-    Raises
-    ------
-    ValueError
-        if ``expected_target_en_m`` or ``tolerance_m`` is not finite (configuration,
-        not data).
+    Raises:
+        ValueError: if ``expected_target_en_m`` or ``tolerance_m`` is not finite (configuration,
+            not data).
 
     """
     expected = _expected_target(expected_target_en_m, tolerance_m)
@@ -978,26 +924,20 @@ def check_plan(
     Never raises for any ``plan_dict``: whatever :func:`agas_guidance.planner.plan_from_dict`
     refuses becomes BAD_PLAN with its message.
 
-    Parameters
-    ----------
-    plan_dict
-        the plan as from :func:`agas_guidance.planner.plan_to_dict`; None when no
-        plan has been received (any other value is BAD_PLAN).
-    expected_target_en_m
-        (2,) configured target, ENU (east, north), m; None = accept any target.
-    tolerance_m
-        largest accepted distance between the plan's target and the configured one, m.
+    Args:
+        plan_dict: the plan as from :func:`agas_guidance.planner.plan_to_dict`; None when no
+            plan has been received (any other value is BAD_PLAN).
+        expected_target_en_m:
+            (2,) configured target, ENU (east, north), m; None = accept any target.
+        tolerance_m: largest accepted distance between the plan's target and the configured one, m.
 
-    Returns
-    -------
-    ``(plan, faults, message)``: the N = 1 plan, NONE and ``''`` when usable; otherwise
-    None, NO_PLAN or BAD_PLAN, and the reason.
+    Returns:
+        ``(plan, faults, message)``: the N = 1 plan, NONE and ``''`` when usable; otherwise
+        None, NO_PLAN or BAD_PLAN, and the reason.
 
-    Raises
-    ------
-    ValueError
-        if ``expected_target_en_m`` or ``tolerance_m`` is not finite (configuration,
-        not data).
+    Raises:
+        ValueError: if ``expected_target_en_m`` or ``tolerance_m`` is not finite (configuration,
+            not data).
 
     """
     expected = _expected_target(expected_target_en_m, tolerance_m)
@@ -1040,17 +980,13 @@ class FaultLog:
         """
         Return the lines to log for the faults now active.
 
-        Parameters
-        ----------
-        faults
-            bitwise OR of the active fault bits.
-        details
-            optional text per fault bit (e.g. the reason of BAD_PLAN).
+        Args:
+            faults: bitwise OR of the active fault bits.
+            details: optional text per fault bit (e.g. the reason of BAD_PLAN).
 
-        Returns
-        -------
-        The new lines in bit order: ``'cleared: ...'`` for each bit that cleared, then
-        ``'fault: ...'`` for each bit that became active (or changed detail).
+        Returns:
+            The new lines in bit order: ``'cleared: ...'`` for each bit that cleared, then
+            ``'fault: ...'`` for each bit that became active (or changed detail).
 
         """
         now = Fault(int(faults) & _ALL_FAULTS)
@@ -1076,16 +1012,12 @@ class DataGate:
     """
     What the node does with one decision, from the data checks.
 
-    Attributes
-    ----------
-    valid
-        the ``valid`` flag for :func:`agas_guidance.guidance_law.guidance_step`.
-    faults
-        every active fault (fix, heading, plan).
-    mode
-        the mode to report instead of the guidance's: WAITING without a usable plan
-        (do not call ``guidance_step``: command all risers pressurized, keep the
-        state), NO_FIX when the fix or heading blocks; None when ``valid``.
+    Attributes:
+        valid: the ``valid`` flag for :func:`agas_guidance.guidance_law.guidance_step`.
+        faults: every active fault (fix, heading, plan).
+        mode: the mode to report instead of the guidance's: WAITING without a usable plan
+            (do not call ``guidance_step``: command all risers pressurized, keep the
+            state), NO_FIX when the fix or heading blocks; None when ``valid``.
 
     """
 
@@ -1108,20 +1040,14 @@ def gate(
     flying it): BAD_PLAN is then reported while the decision stays valid.  Without a
     usable plan the faults hold NO_PLAN unless BAD_PLAN says why.
 
-    Parameters
-    ----------
-    fix
-        verdict of :meth:`FixCheck.check` for the fix being decided.
-    heading
-        verdict of :meth:`HeadingCheck.check` at the decision time.
-    have_plan
-        True if the node holds a usable plan.
-    plan_faults
-        faults of the latest plan message (:func:`check_plan`).
+    Args:
+        fix: verdict of :meth:`FixCheck.check` for the fix being decided.
+        heading: verdict of :meth:`HeadingCheck.check` at the decision time.
+        have_plan: True if the node holds a usable plan.
+        plan_faults: faults of the latest plan message (:func:`check_plan`).
 
-    Returns
-    -------
-    The gate.
+    Returns:
+        The gate.
 
     """
     faults = fix.faults | heading.faults | (Fault(int(plan_faults)) & PLAN_FAULTS)

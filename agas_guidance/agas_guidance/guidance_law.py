@@ -90,30 +90,21 @@ class GuidanceParams:
     """
     Parameters of the guidance law (defaults: the paper's values).
 
-    Attributes
-    ----------
-    top_radius_m
-        tolerance-cone radius at the release height, m (600 ft).
-    ground_radius_m
-        tolerance-cone radius at ground level, m (60 ft).
-    deadband_m
-        control is switched off once the error is within this distance of
-        the plan, m (30 ft).  Must not exceed ``ground_radius_m``.
-    component_threshold
-        eq. (2) threshold on each normalized body-error component,
-        in (0, 1).
-    budget_inputs
-        gas budget, number of riser releases (25 for the prototype).
-    enforce_budget
-        refuse new releases once the budget is spent.  The paper's
-        simulation evidently did not (max 33 inputs), hence the default False.
+    Attributes:
+        top_radius_m: tolerance-cone radius at the release height, m (600 ft).
+        ground_radius_m: tolerance-cone radius at ground level, m (60 ft).
+        deadband_m: control is switched off once the error is within this distance of
+            the plan, m (30 ft).  Must not exceed ``ground_radius_m``.
+        component_threshold: eq. (2) threshold on each normalized body-error component,
+            in (0, 1).
+        budget_inputs: gas budget, number of riser releases (25 for the prototype).
+        enforce_budget: refuse new releases once the budget is spent.  The paper's
+            simulation evidently did not (max 33 inputs), hence the default False.
 
-    Raises
-    ------
-    ValueError
-        for a non-finite or negative radius, a deadband larger than the
-        ground radius, a ground radius larger than the top radius, a threshold
-        outside (0, 1), or a negative or non-integer budget.
+    Raises:
+        ValueError: for a non-finite or negative radius, a deadband larger than the
+            ground radius, a ground radius larger than the top radius, a threshold
+            outside (0, 1), or a negative or non-integer budget.
 
     """
 
@@ -158,15 +149,11 @@ class GuidanceState:
     """
     What the guidance law remembers between decisions, one row per drop.
 
-    Attributes
-    ----------
-    control_on
-        (N,) hysteresis state: True from leaving the cone until back
-        within the deadband.
-    released
-        (N, 4) riser command currently held, [A, B, C, D], True = released.
-    inputs_used
-        (N,) cumulative inputs (riser releases), count.
+    Attributes:
+        control_on: (N,) hysteresis state: True from leaving the cone until back
+            within the deadband.
+        released: (N, 4) riser command currently held, [A, B, C, D], True = released.
+        inputs_used: (N,) cumulative inputs (riser releases), count.
 
     """
 
@@ -210,27 +197,17 @@ class GuidanceDecision:
     """
     One decision for N drops.
 
-    Attributes
-    ----------
-    released
-        (N, 4) bool riser command [A, B, C, D] to hold until the next decision.
-    error_en_m
-        (N, 2) position error fix - plan, ENU (east, north), m; NaN for NO_FIX.
-    error_m
-        (N,) horizontal error magnitude, m; NaN for NO_FIX.
-    cone_radius_m
-        (N,) tolerance-cone radius at the fix altitude, m; NaN for NO_FIX.
-    planned_en_m
-        (N, 2) planned ENU (east, north) at the fix altitude, m; NaN for NO_FIX.
-    mode
-        (N,) int, a :class:`GuidanceMode` value.
-    inputs_used
-        (N,) cumulative inputs after this decision, count.
-    inputs_remaining
-        (N,) inputs left in the budget, count; -1 when not enforced.
-    diagnostics
-        law-specific (N,) or (N, k) arrays by name (e.g. a wind estimate); the paper's
-        law has none.
+    Attributes:
+        released: (N, 4) bool riser command [A, B, C, D] to hold until the next decision.
+        error_en_m: (N, 2) position error fix - plan, ENU (east, north), m; NaN for NO_FIX.
+        error_m: (N,) horizontal error magnitude, m; NaN for NO_FIX.
+        cone_radius_m: (N,) tolerance-cone radius at the fix altitude, m; NaN for NO_FIX.
+        planned_en_m: (N, 2) planned ENU (east, north) at the fix altitude, m; NaN for NO_FIX.
+        mode: (N,) int, a :class:`GuidanceMode` value.
+        inputs_used: (N,) cumulative inputs after this decision, count.
+        inputs_remaining: (N,) inputs left in the budget, count; -1 when not enforced.
+        diagnostics: law-specific (N,) or (N, k) arrays by name (e.g. a wind estimate); the paper's
+            law has none.
 
     """
 
@@ -252,16 +229,12 @@ def body_error_m(error_en_m: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
     ``x_b = e sin(h) + n cos(h)`` (forward, riser A), ``y_b = e cos(h) - n sin(h)``
     (right, riser B).
 
-    Parameters
-    ----------
-    error_en_m
-        (N, 2) position error fix - plan, ENU (east, north), m.
-    heading_deg
-        (N,) compass heading of body x, degrees clockwise from north.
+    Args:
+        error_en_m: (N, 2) position error fix - plan, ENU (east, north), m.
+        heading_deg: (N,) compass heading of body x, degrees clockwise from north.
 
-    Returns
-    -------
-    (N, 2) body-axis error (x forward, y right), m.
+    Returns:
+        (N, 2) body-axis error (x forward, y right), m.
 
     """
     error = np.asarray(error_en_m, dtype=np.float64)
@@ -291,16 +264,12 @@ def select_risers(
     magnitude of that normalized component exceeds ``threshold``.  A zero or non-finite
     error releases nothing.
 
-    Parameters
-    ----------
-    body_error_m
-        (N, 2) body-axis error (x forward, y right), m.
-    threshold
-        threshold on each normalized component, dimensionless.
+    Args:
+        body_error_m: (N, 2) body-axis error (x forward, y right), m.
+        threshold: threshold on each normalized component, dimensionless.
 
-    Returns
-    -------
-    (N, 4) bool, [A, B, C, D], True = release.
+    Returns:
+        (N, 4) bool, [A, B, C, D], True = release.
 
     """
     return _risers_of_unit(_normalized(np.asarray(body_error_m, dtype=np.float64)), threshold)
@@ -338,30 +307,20 @@ def guidance_step(
     nothing (all risers pressurized, which costs nothing), keeps its hysteresis state
     and input count, and reports mode NO_FIX.
 
-    Parameters
-    ----------
-    state
-        the state after the previous decision (:meth:`GuidanceState.initial`
-        before the first).
-    fix_enu_m
-        (N, 3) GPS fix, ENU (east, north, height above the target ground), m.
-    heading_deg
-        (N,) compass heading of body x (riser A), degrees clockwise from north.
-    plan
-        the plan of the N drops (row i for drop i).
-    params
-        guidance parameters.
-    valid
-        (N,) bool, False where no usable fix or heading is available; None = all.
+    Args:
+        state: the state after the previous decision (:meth:`GuidanceState.initial`
+            before the first).
+        fix_enu_m: (N, 3) GPS fix, ENU (east, north, height above the target ground), m.
+        heading_deg: (N,) compass heading of body x (riser A), degrees clockwise from north.
+        plan: the plan of the N drops (row i for drop i).
+        params: guidance parameters.
+        valid: (N,) bool, False where no usable fix or heading is available; None = all.
 
-    Returns
-    -------
-    ``(new_state, decision)``.
+    Returns:
+        ``(new_state, decision)``.
 
-    Raises
-    ------
-    ValueError
-        if the shapes of the inputs disagree.
+    Raises:
+        ValueError: if the shapes of the inputs disagree.
 
     """
     n = state.n_drops

@@ -29,7 +29,7 @@ Restart rule
   (:func:`state_from_checkpoint` refuses it); the node then resumes its books only.
 * A checkpoint of another plan is ignored (fresh state: a new drop) and a missing file
   means a first start.
-* Restarts never stop guidance (issue 16): a checkpoint that cannot be used -- corrupt
+* Restarts never stop guidance: a checkpoint that cannot be used -- corrupt
   (not JSON, a field missing or wrong, unreadable) or *from the future* (its
   ``last_stamp_s`` ahead of the receive clock, which would refuse every fix) -- is
   logged and moved aside (:func:`move_aside`: renamed to ``NAME.corrupt-<UTC time>`` or
@@ -95,35 +95,23 @@ class GuidanceCheckpoint:
     """
     The guidance state of one drop after a decision, and what it belongs to.
 
-    Attributes
-    ----------
-    plan_id
-        identity of the plan flown (non-empty; see :func:`plan_digest`).
-    target_en_m
-        (east, north) target of that plan, ENU, m (a cross-check on load).
-    inputs_used
-        cumulative inputs (riser releases) spent, count >= 0.
-    control_on
-        hysteresis state of the guidance law.
-    released
-        riser command held, (A, B, C, D), True = released.
-    last_stamp_s
-        stamp of the fix of the last decision, s.
-    law
-        name of the guidance law whose state this is.
-    law_state
-        the law's own state of the drop (``law.state_to_json``), JSON values; None: only
-        the fields above (the paper's law needs no more).
-    phase
-        flight phase (:class:`agas_guidance.flight_phase.FlightPhase` value), or -1 when
-        not recorded (a checkpoint written before phases existed): a guidance restarted
-        in GUIDING keeps guiding, one restarted after touchdown stays LANDED.
+    Attributes:
+        plan_id: identity of the plan flown (non-empty; see :func:`plan_digest`).
+        target_en_m: (east, north) target of that plan, ENU, m (a cross-check on load).
+        inputs_used: cumulative inputs (riser releases) spent, count >= 0.
+        control_on: hysteresis state of the guidance law.
+        released: riser command held, (A, B, C, D), True = released.
+        last_stamp_s: stamp of the fix of the last decision, s.
+        law: name of the guidance law whose state this is.
+        law_state: the law's own state of the drop (``law.state_to_json``), JSON values; None: only
+            the fields above (the paper's law needs no more).
+        phase: flight phase (:class:`agas_guidance.flight_phase.FlightPhase` value), or -1 when
+            not recorded (a checkpoint written before phases existed): a guidance restarted
+            in GUIDING keeps guiding, one restarted after touchdown stays LANDED.
 
-    Raises
-    ------
-    ValueError
-        naming the field, for an empty plan id, a non-finite number, a negative
-        or non-integer count, or a riser tuple that is not 4 bools.
+    Raises:
+        ValueError: naming the field, for an empty plan id, a non-finite number, a negative
+            or non-integer count, or a riser tuple that is not 4 bools.
 
     """
 
@@ -191,16 +179,12 @@ def plan_digest(plan: Plan, row: int = 0) -> str:
     the plan's numbers is not.  A plan round-tripped through ``plan_to_dict`` /
     ``plan_from_dict`` (or a message) keeps its digest, since the values are exact.
 
-    Parameters
-    ----------
-    plan
-        the plan.
-    row
-        the drop whose plan row to digest.
+    Args:
+        plan: the plan.
+        row: the drop whose plan row to digest.
 
-    Returns
-    -------
-    The digest string.
+    Returns:
+        The digest string.
 
     """
     single = plan.row(row)
@@ -223,27 +207,18 @@ def checkpoint_from_state(
     """
     Return the checkpoint of one drop (row) of a guidance state.
 
-    Parameters
-    ----------
-    state
-        the state after the decision (``guidance_step``'s ``new_state``).
-    plan_id
-        identity of the plan flown.
-    target_en_m
-        (east, north) target of the plan, ENU, m.
-    last_stamp_s
-        stamp of the fix decided, s.
-    row
-        the drop to checkpoint.
-    law
-        the guidance law (:mod:`agas_guidance.laws`) whose state it is; None: the
-        paper's ``GuidanceState``, no ``law_state``.
-    phase
-        its flight phase (-1: not recorded).
+    Args:
+        state: the state after the decision (``guidance_step``'s ``new_state``).
+        plan_id: identity of the plan flown.
+        target_en_m: (east, north) target of the plan, ENU, m.
+        last_stamp_s: stamp of the fix decided, s.
+        row: the drop to checkpoint.
+        law: the guidance law (:mod:`agas_guidance.laws`) whose state it is; None: the
+            paper's ``GuidanceState``, no ``law_state``.
+        phase: its flight phase (-1: not recorded).
 
-    Returns
-    -------
-    The checkpoint.
+    Returns:
+        The checkpoint.
 
     """
     control_on = getattr(state, 'control_on', None)
@@ -265,24 +240,18 @@ def state_from_checkpoint(checkpoint: GuidanceCheckpoint, law: Any = None) -> An
     """
     Return the N = 1 guidance state recorded in a checkpoint, exactly.
 
-    Parameters
-    ----------
-    checkpoint
-        the loaded checkpoint.
-    law
-        the law flown now; None: the paper's law.
+    Args:
+        checkpoint: the loaded checkpoint.
+        law: the law flown now; None: the paper's law.
 
-    Returns
-    -------
-    The law's state for one drop (``law.state_from_json(law_state)``), or
-    ``GuidanceState(control_on, released, inputs_used)`` for the paper's law without a
-    ``law_state``.
+    Returns:
+        The law's state for one drop (``law.state_from_json(law_state)``), or
+        ``GuidanceState(control_on, released, inputs_used)`` for the paper's law without a
+        ``law_state``.
 
-    Raises
-    ------
-    ValueError
-        if the checkpoint is another law's, or its law state is malformed or does not
-        agree with the books (inputs used, risers released).
+    Raises:
+        ValueError: if the checkpoint is another law's, or its law state is malformed or does not
+            agree with the books (inputs used, risers released).
 
     """
     name = str(law.name) if law is not None else 'paper'
@@ -306,18 +275,13 @@ def save_checkpoint(path: str | os.PathLike[str], checkpoint: GuidanceCheckpoint
     """
     Write a checkpoint as JSON, atomically (temporary file, fsync, ``os.replace``).
 
-    Parameters
-    ----------
-    path
-        the checkpoint file; its directory must exist.
-    checkpoint
-        what to write.
+    Args:
+        path: the checkpoint file; its directory must exist.
+        checkpoint: what to write.
 
-    Raises
-    ------
-    OSError
-        if the file cannot be written; the previous checkpoint is then left
-        untouched and no temporary file remains.
+    Raises:
+        OSError: if the file cannot be written; the previous checkpoint is then left
+            untouched and no temporary file remains.
 
     """
     target = Path(path)
@@ -359,32 +323,22 @@ def load_checkpoint(
     """
     Read the checkpoint of a plan, if there is one.
 
-    Parameters
-    ----------
-    path
-        the checkpoint file.
-    plan_id
-        identity of the plan now flown.
-    target_en_m
-        (east, north) target of that plan, ENU, m; if given, a checkpoint whose target
-        differs by more than ``tolerance_m`` is ignored.
-    tolerance_m
-        see ``target_en_m``, m.
-    log
-        called with one line saying why a checkpoint was used or ignored.
+    Args:
+        path: the checkpoint file.
+        plan_id: identity of the plan now flown.
+        target_en_m: (east, north) target of that plan, ENU, m; if given, a checkpoint whose target
+            differs by more than ``tolerance_m`` is ignored.
+        tolerance_m: see ``target_en_m``, m.
+        log: called with one line saying why a checkpoint was used or ignored.
 
-    Returns
-    -------
-    The checkpoint, or None if the file does not exist or belongs to another plan
-    (start from ``GuidanceState.initial``).
+    Returns:
+        The checkpoint, or None if the file does not exist or belongs to another plan
+        (start from ``GuidanceState.initial``).
 
-    Raises
-    ------
-    ValueError
-        naming the file, if it is not a valid checkpoint (truncated, not JSON, a
-        field missing or wrong).
-    OSError
-        if the file exists but cannot be read.
+    Raises:
+        ValueError: naming the file, if it is not a valid checkpoint (truncated, not JSON, a
+            field missing or wrong).
+        OSError: if the file exists but cannot be read.
 
     """
     report = log if log is not None else (lambda line: None)
@@ -437,11 +391,9 @@ def check_writable(path: str | os.PathLike[str]) -> None:
     """
     Check that a checkpoint can be written at ``path`` (its directory takes a new file).
 
-    Raises
-    ------
-    OSError
-        naming the path, if the directory does not exist or refuses a file, or the
-        path is a directory.
+    Raises:
+        OSError: naming the path, if the directory does not exist or refuses a file, or the
+            path is a directory.
 
     """
     target = Path(path)
@@ -458,23 +410,16 @@ def move_aside(path: str | os.PathLike[str], why: str, now_utc: str) -> Path:
     """
     Rename an unusable checkpoint to ``NAME.<why>-<now_utc>`` (never over another file).
 
-    Parameters
-    ----------
-    path
-        the checkpoint.
-    why
-        ``'corrupt'`` or ``'future'``.
-    now_utc
-        a UTC time text for the name, e.g. ``'20261215T161500Z'``.
+    Args:
+        path: the checkpoint.
+        why: ``'corrupt'`` or ``'future'``.
+        now_utc: a UTC time text for the name, e.g. ``'20261215T161500Z'``.
 
-    Returns
-    -------
-    The new path.
+    Returns:
+        The new path.
 
-    Raises
-    ------
-    OSError
-        if it cannot be renamed.
+    Raises:
+        OSError: if it cannot be renamed.
 
     """
     source = Path(path)
@@ -495,18 +440,14 @@ def resume_inputs_used(
     """
     Return the input count to resume with, and why (see the module docstring).
 
-    Parameters
-    ----------
-    checkpoint_inputs
-        the count of a checkpoint that could be read; None when it was lost (corrupt).
-    reported_inputs
-        the count reported from outside; None (or < 0) when nothing reports one.
-    budget_inputs
-        the gas budget: the count assumed when neither is known.
+    Args:
+        checkpoint_inputs:
+            the count of a checkpoint that could be read; None when it was lost (corrupt).
+        reported_inputs: the count reported from outside; None (or < 0) when nothing reports one.
+        budget_inputs: the gas budget: the count assumed when neither is known.
 
-    Returns
-    -------
-    ``(inputs_used, reason)``.
+    Returns:
+        ``(inputs_used, reason)``.
 
     """
     sources = ((checkpoint_inputs, 'the checkpoint'), (reported_inputs, 'the reported count'))

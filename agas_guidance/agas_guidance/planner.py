@@ -104,30 +104,20 @@ class Plan:
     """
     Planned trajectories of N drops, one row per drop, M points per row (padded).
 
-    Attributes
-    ----------
-    altitude_m
-        (N, M) height above the target ground, m.  Each row starts at its
-        release height, is strictly decreasing down to exactly 0, and is padded
-        after its ground point by repeating that point.
-    t_s
-        (N, M) planned time since release at each point, s (non-decreasing).
-    east_m
-        (N, M) planned ENU east position, m.
-    north_m
-        (N, M) planned ENU north position, m.
-    release_altitude_m
-        (N,) planned release height, m (equals ``altitude_m[:, 0]``).
-    carp_en_m
-        (N, 2) computed air release point, ENU (east, north), m.
-    target_en_m
-        (N, 2) target, ENU (east, north), m.
+    Attributes:
+        altitude_m: (N, M) height above the target ground, m.  Each row starts at its
+            release height, is strictly decreasing down to exactly 0, and is padded
+            after its ground point by repeating that point.
+        t_s: (N, M) planned time since release at each point, s (non-decreasing).
+        east_m: (N, M) planned ENU east position, m.
+        north_m: (N, M) planned ENU north position, m.
+        release_altitude_m: (N,) planned release height, m (equals ``altitude_m[:, 0]``).
+        carp_en_m: (N, 2) computed air release point, ENU (east, north), m.
+        target_en_m: (N, 2) target, ENU (east, north), m.
 
-    Raises
-    ------
-    ValueError
-        if a field has the wrong shape, is not finite, or the altitudes
-        are not as described (the message names the field and the drop).
+    Raises:
+        ValueError: if a field has the wrong shape, is not finite, or the altitudes
+            are not as described (the message names the field and the drop).
 
     """
 
@@ -231,14 +221,11 @@ class Plan:
         (see the module docstring), so a row of a batch is bit-identical to the
         single-row plan of the same drop.
 
-        Parameters
-        ----------
-        altitude_m
-            (N,) height above the target ground of each drop, m.
+        Args:
+            altitude_m: (N,) height above the target ground of each drop, m.
 
-        Returns
-        -------
-        (N, 2) planned ENU (east, north), m.
+        Returns:
+            (N, 2) planned ENU (east, north), m.
 
         """
         altitude = np.asarray(altitude_m, dtype=np.float64)
@@ -306,10 +293,8 @@ class Plan:
         """
         Concatenate plans (any number of rows each) into one batch, padded to a common M.
 
-        Raises
-        ------
-        ValueError
-            if ``plans`` is empty.
+        Raises:
+            ValueError: if ``plans`` is empty.
 
         """
         if len(plans) == 0:
@@ -341,10 +326,8 @@ def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
     ``carp_north_m``, ``release_altitude_m`` (floats).  Values are float64 and
     round-trip exactly through :func:`plan_from_dict`.
 
-    Raises
-    ------
-    ValueError
-        if the plan holds more than one drop.
+    Raises:
+        ValueError: if the plan holds more than one drop.
 
     """
     if plan_row.n_drops != 1:
@@ -369,12 +352,10 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
 
     Extra keys (header, origin, plan id, ...) are ignored.
 
-    Raises
-    ------
-    ValueError
-        naming the field, if a field is missing, empty, not numeric, not
-        finite, of a length different from ``altitude_m``, or if the altitudes are
-        not strictly decreasing from ``release_altitude_m`` to 0.
+    Raises:
+        ValueError: naming the field, if a field is missing, empty, not numeric, not
+            finite, of a length different from ``altitude_m``, or if the altitudes are
+            not strictly decreasing from ``release_altitude_m`` to 0.
 
     """
     points: dict[str, FloatArray] = {}
@@ -468,18 +449,13 @@ def resample_trajectory(
     interpolated linearly in altitude.  Points where the trajectory does not descend
     (e.g. a first step at zero vertical speed) are dropped before interpolating.
 
-    Parameters
-    ----------
-    t_s
-        (K,) time since release, s.
-    pos_enu_m
-        (K, 3) position, ENU, m; height from release to exactly 0.
-    altitude_step_m
-        grid spacing, m.
+    Args:
+        t_s: (K,) time since release, s.
+        pos_enu_m: (K, 3) position, ENU, m; height from release to exactly 0.
+        altitude_step_m: grid spacing, m.
 
-    Returns
-    -------
-    ``(t_s, altitude_m, east_m, north_m)``, each (M,), from release to ground.
+    Returns:
+        ``(t_s, altitude_m, east_m, north_m)``, each (M,), from release to ground.
 
     """
     t = np.asarray(t_s, dtype=np.float64)
@@ -525,32 +501,21 @@ def make_plan(
     :func:`resample_trajectory`); its ground point is exactly the target and its release
     point exactly the CARP.
 
-    Parameters
-    ----------
-    canopy
-        canopy parameter set (``agas_sim_plant.canopy.CanopyParams``).
-    forecast_wind
-        forecast wind profile (``agas_sim_plant.wind.WindProfile``).
-    release_altitude_m
-        release height above the target ground, m (> 0).
-    target_en_m
-        target, ENU (east, north), m.
-    dt_s
-        integration step of the plant, s.
-    ground_msl_m
-        height of the target ground above mean sea level, m (atmosphere).
-    altitude_step_m
-        altitude spacing of the resampled plan, m.
+    Args:
+        canopy: canopy parameter set (``agas_sim_plant.canopy.CanopyParams``).
+        forecast_wind: forecast wind profile (``agas_sim_plant.wind.WindProfile``).
+        release_altitude_m: release height above the target ground, m (> 0).
+        target_en_m: target, ENU (east, north), m.
+        dt_s: integration step of the plant, s.
+        ground_msl_m: height of the target ground above mean sea level, m (atmosphere).
+        altitude_step_m: altitude spacing of the resampled plan, m.
 
-    Returns
-    -------
-    The single-drop plan.
+    Returns:
+        The single-drop plan.
 
-    Raises
-    ------
-    ValueError
-        if the release height or target is not finite and positive/finite,
-        or the flight does not reach the ground.
+    Raises:
+        ValueError: if the release height or target is not finite and positive/finite,
+            or the flight does not reach the ground.
 
     """
     release = float(release_altitude_m)
@@ -638,32 +603,21 @@ def make_plans(
     depend on the others; :func:`make_plan` is this with N = 1), then each is shifted and
     resampled as in :func:`make_plan` and the rows are stacked (padded).
 
-    Parameters
-    ----------
-    canopy
-        canopy parameter set, shared by the drops.
-    forecast_wind
-        forecast wind profile, one row per drop or a single row for all.
-    release_altitude_m
-        (N,) release heights above the target ground, m (> 0).
-    target_en_m
-        (2,) or (N, 2) targets, ENU (east, north), m.
-    dt_s
-        integration step of the plant, s.
-    ground_msl_m
-        height of the target ground above mean sea level, m.
-    altitude_step_m
-        altitude spacing of the resampled plans, m.
+    Args:
+        canopy: canopy parameter set, shared by the drops.
+        forecast_wind: forecast wind profile, one row per drop or a single row for all.
+        release_altitude_m: (N,) release heights above the target ground, m (> 0).
+        target_en_m: (2,) or (N, 2) targets, ENU (east, north), m.
+        dt_s: integration step of the plant, s.
+        ground_msl_m: height of the target ground above mean sea level, m.
+        altitude_step_m: altitude spacing of the resampled plans, m.
 
-    Returns
-    -------
-    The N-drop plan.
+    Returns:
+        The N-drop plan.
 
-    Raises
-    ------
-    ValueError
-        for a non-finite or non-positive release height, a bad target shape or value,
-        or a wind with neither N nor 1 rows.
+    Raises:
+        ValueError: for a non-finite or non-positive release height, a bad target shape or value,
+            or a wind with neither N nor 1 rows.
 
     """
     from agas_sim_plant.plant import Plant
@@ -725,11 +679,9 @@ def make_staged_plans(
     air density and wind.  The stages' flights are joined in time and the whole flight is
     shifted and resampled as in :func:`make_plans`: the CARP is the release point.
 
-    Raises
-    ------
-    ValueError
-        as :func:`make_plans`, and for a release height not above the first stage's
-        ``until_altitude_m``.
+    Raises:
+        ValueError: as :func:`make_plans`, and for a release height not above the first stage's
+            ``until_altitude_m``.
 
     """
     from agas_sim_plant.plant import Plant

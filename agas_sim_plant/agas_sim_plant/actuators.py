@@ -91,28 +91,21 @@ class ActuatorParams:
     """
     Riser actuator parameters.
 
-    Attributes
-    ----------
-    glide_increment
-        Glide-ratio increment of one released riser [-]
-        (Fig. 15: glide ratio 0.5 -> 1.0).
-    tau_on_s
-        Lag of the response toward a non-zero target [s]; 3.3 s so
-        that the simulated glide ratio has the 4-5 s time constant of
-        Fig. 15 (module docstring).
-    tau_off_s
-        Lag of the response back to zero [s]; 1.0 s so that the
-        glide ratio is back to trim about 5 s after the input is removed
-        (module docstring).
-    two_riser_gain
-        Response of two adjacent released risers relative to
-        one [-]; judgment: Fig. 16 shows no more, in fact less, than one.
-    budget_inputs
-        Releases the gas allows (paper: 25 control inputs).
-    enforce_budget
-        Refuse releases beyond the budget. Default False: the
-        paper's maximum of 33 inputs in 600 runs exceeds 25, so its
-        simulation did not enforce it.
+    Attributes:
+        glide_increment: Glide-ratio increment of one released riser [-]
+            (Fig. 15: glide ratio 0.5 -> 1.0).
+        tau_on_s: Lag of the response toward a non-zero target [s]; 3.3 s so
+            that the simulated glide ratio has the 4-5 s time constant of
+            Fig. 15 (module docstring).
+        tau_off_s: Lag of the response back to zero [s]; 1.0 s so that the
+            glide ratio is back to trim about 5 s after the input is removed
+            (module docstring).
+        two_riser_gain: Response of two adjacent released risers relative to
+            one [-]; judgment: Fig. 16 shows no more, in fact less, than one.
+        budget_inputs: Releases the gas allows (paper: 25 control inputs).
+        enforce_budget: Refuse releases beyond the budget. Default False: the
+            paper's maximum of 33 inputs in 600 runs exceeds 25, so its
+            simulation did not enforce it.
 
     """
 
@@ -127,11 +120,9 @@ class ActuatorParams:
         """
         Reject non-physical values.
 
-        Raises
-        ------
-        ValueError
-            If a time constant is not positive, the increment or
-            gain is negative, or the budget is negative.
+        Raises:
+            ValueError: If a time constant is not positive, the increment or
+                gain is negative, or the budget is negative.
 
         """
         if not (math.isfinite(self.tau_on_s) and self.tau_on_s > 0.0):
@@ -150,18 +141,14 @@ def target_glide_body(released: ArrayLike, params: ActuatorParams) -> NDArray[np
     """
     Glide vector the released risers drive toward, in body axes.
 
-    Parameters
-    ----------
-    released
-        Shape (N, 4) bool: riser A, B, C, D released.
-    params
-        Actuator parameters.
+    Args:
+        released: Shape (N, 4) bool: riser A, B, C, D released.
+        params: Actuator parameters.
 
-    Returns
-    -------
-    Shape (N, 2): target glide vector (x forward, y right) [-], the
-    horizontal air-relative speed over the descent speed it produces in
-    steady state.
+    Returns:
+        Shape (N, 2): target glide vector (x forward, y right) [-], the
+        horizontal air-relative speed over the descent speed it produces in
+        steady state.
 
     """
     flags = np.asarray(released, dtype=bool)
@@ -178,23 +165,17 @@ def apply_release_command(released: ArrayLike, command: ArrayLike, inputs_used: 
     """
     Apply a riser command: count new releases, refuse those over budget.
 
-    Parameters
-    ----------
-    released
-        Shape (N, 4) bool: current released flags [A, B, C, D].
-    command
-        Shape (N, 4) bool: commanded released flags.
-    inputs_used
-        Shape (N,) int: releases so far.
-    params
-        Actuator parameters (budget).
+    Args:
+        released: Shape (N, 4) bool: current released flags [A, B, C, D].
+        command: Shape (N, 4) bool: commanded released flags.
+        inputs_used: Shape (N,) int: releases so far.
+        params: Actuator parameters (budget).
 
-    Returns
-    -------
-    ``(released, inputs_used)``: the new flags (N, 4) and counts (N,). A
-    riser commanded pressurized is pressurized; a riser already released
-    stays released while commanded; a new release is granted unless the
-    budget is enforced and exhausted (granted in riser order A..D).
+    Returns:
+        ``(released, inputs_used)``: the new flags (N, 4) and counts (N,). A
+        riser commanded pressurized is pressurized; a riser already released
+        stays released while commanded; a new release is granted unless the
+        budget is enforced and exhausted (granted in riser order A..D).
 
     """
     current = np.asarray(released, dtype=bool)
@@ -212,17 +193,13 @@ def inputs_remaining(inputs_used: ArrayLike, params: ActuatorParams) -> NDArray[
     """
     Releases left in the gas budget.
 
-    Parameters
-    ----------
-    inputs_used
-        Shape (N,) int: releases so far.
-    params
-        Actuator parameters.
+    Args:
+        inputs_used: Shape (N,) int: releases so far.
+        params: Actuator parameters.
 
-    Returns
-    -------
-    Shape (N,) int: ``budget_inputs - inputs_used`` (never below 0) when the
-    budget is enforced, -1 otherwise.
+    Returns:
+        Shape (N,) int: ``budget_inputs - inputs_used`` (never below 0) when the
+        budget is enforced, -1 otherwise.
 
     """
     used = np.asarray(inputs_used, dtype=np.int64)
@@ -236,21 +213,15 @@ def relax_response(response_body: ArrayLike, target_body: ArrayLike, elapsed_s: 
     """
     First-order response after ``elapsed_s`` with a constant target (closed form).
 
-    Parameters
-    ----------
-    response_body
-        Shape (N, 2): current response glide vector, body axes [-].
-    target_body
-        Shape (N, 2): target glide vector, body axes [-].
-    elapsed_s
-        Time the target is held [s], >= 0.
-    params
-        Actuator parameters (``tau_on_s`` for a non-zero target,
-        ``tau_off_s`` for a zero one).
+    Args:
+        response_body: Shape (N, 2): current response glide vector, body axes [-].
+        target_body: Shape (N, 2): target glide vector, body axes [-].
+        elapsed_s: Time the target is held [s], >= 0.
+        params: Actuator parameters (``tau_on_s`` for a non-zero target,
+            ``tau_off_s`` for a zero one).
 
-    Returns
-    -------
-    Shape (N, 2): ``target + (response - target) exp(-elapsed / tau)``.
+    Returns:
+        Shape (N, 2): ``target + (response - target) exp(-elapsed / tau)``.
 
     """
     response = np.asarray(response_body, dtype=np.float64)
@@ -264,20 +235,15 @@ def response_decay(active: ArrayLike, elapsed_s: float,
     """
     Per-drop decay factor of the response offset after ``elapsed_s``.
 
-    Parameters
-    ----------
-    active
-        Bool array, any shape: the target is non-zero.
-    elapsed_s
-        Time the target is held [s], >= 0.
-    params
-        Actuator parameters (``tau_on_s`` where active,
-        ``tau_off_s`` elsewhere).
+    Args:
+        active: Bool array, any shape: the target is non-zero.
+        elapsed_s: Time the target is held [s], >= 0.
+        params: Actuator parameters (``tau_on_s`` where active,
+            ``tau_off_s`` elsewhere).
 
-    Returns
-    -------
-    Same shape as ``active``: ``exp(-elapsed / tau)``, the factor by which
-    ``response - target`` shrinks (:func:`relax_response`).
+    Returns:
+        Same shape as ``active``: ``exp(-elapsed / tau)``, the factor by which
+        ``response - target`` shrinks (:func:`relax_response`).
 
     """
     return np.where(active, math.exp(-elapsed_s / params.tau_on_s),

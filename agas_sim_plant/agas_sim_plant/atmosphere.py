@@ -79,11 +79,10 @@ def _build_table() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     mixes two layers (a node's own value would fall on either side of the
     boundary depending on the rounding of the height conversions).
 
-    Returns
-    -------
-    ``(density_kg_m3, slope_kg_m3_per_cell)``, both shape (K,): the value at
-    the start of each cell of the line through the two inner points, and
-    its change across the cell (last entry 0, so the last node is flat).
+    Returns:
+        ``(density_kg_m3, slope_kg_m3_per_cell)``, both shape (K,): the value at
+        the start of each cell of the line through the two inner points, and
+        its change across the cell (last entry 0, so the last node is flat).
 
     """
     inset_m = 1e-3
@@ -112,18 +111,15 @@ def air_density_kg_m3(altitude_msl_m: ArrayLike) -> NDArray[np.float64]:
     """
     ISA air density at a geometric altitude, by table interpolation.
 
-    Parameters
-    ----------
-    altitude_msl_m
-        Geometric altitude above mean sea level [m], any shape
-        (scalar or array). Clipped to ambiance's valid range
-        [-5004, 81020] m.
+    Args:
+        altitude_msl_m: Geometric altitude above mean sea level [m], any shape
+            (scalar or array). Clipped to ambiance's valid range
+            [-5004, 81020] m.
 
-    Returns
-    -------
-    Air density [kg/m^3], same shape as ``altitude_msl_m`` (a 0-d array for
-    a scalar input). Agrees with ``ambiance.Atmosphere(h).density`` to
-    better than 1e-6 relative.
+    Returns:
+        Air density [kg/m^3], same shape as ``altitude_msl_m`` (a 0-d array for
+        a scalar input). Agrees with ``ambiance.Atmosphere(h).density`` to
+        better than 1e-6 relative.
 
     """
     h = np.clip(np.asarray(altitude_msl_m, dtype=np.float64), MIN_ALTITUDE_MSL_M,
@@ -141,15 +137,12 @@ def air_density_exact_kg_m3(altitude_msl_m: ArrayLike) -> NDArray[np.float64]:
     """
     ISA air density straight from ambiance (slow; for checks and one-off use).
 
-    Parameters
-    ----------
-    altitude_msl_m
-        Geometric altitude above mean sea level [m], any shape;
-        clipped to [-5004, 81020] m.
+    Args:
+        altitude_msl_m: Geometric altitude above mean sea level [m], any shape;
+            clipped to [-5004, 81020] m.
 
-    Returns
-    -------
-    Air density [kg/m^3], same shape as the input.
+    Returns:
+        Air density [kg/m^3], same shape as the input.
 
     """
     h = np.clip(np.asarray(altitude_msl_m, dtype=np.float64), MIN_ALTITUDE_MSL_M,

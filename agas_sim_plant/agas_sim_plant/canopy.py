@@ -74,23 +74,16 @@ class CanopyParams:
     """
     Point-mass parameters of one canopy-and-load system.
 
-    Attributes
-    ----------
-    name
-        Short lower-case identifier (``'c9'``, ``'g12'``).
-    nominal_diameter_m
-        Nominal (constructed) canopy diameter D0 [m].
-    drag_coefficient
-        Drag coefficient C_D0 on the nominal area S0 [-].
-    suspended_mass_kg
-        All-up falling mass m [kg]: payload, container,
-        AGAS hardware and canopy (see the module docstring).
-    profile_diameter_ratio
-        Inflated (profile) diameter over nominal
-        diameter, Dp / D0 [-] (Knacke Table 5-1: 0.67-0.70).
-    apparent_mass_factor
-        Multiplier on the apparent mass of eqs. (3)-(4)
-        [-]; 1 applies them as documented, 0 removes them.
+    Attributes:
+        name: Short lower-case identifier (``'c9'``, ``'g12'``).
+        nominal_diameter_m: Nominal (constructed) canopy diameter D0 [m].
+        drag_coefficient: Drag coefficient C_D0 on the nominal area S0 [-].
+        suspended_mass_kg: All-up falling mass m [kg]: payload, container,
+            AGAS hardware and canopy (see the module docstring).
+        profile_diameter_ratio: Inflated (profile) diameter over nominal
+            diameter, Dp / D0 [-] (Knacke Table 5-1: 0.67-0.70).
+        apparent_mass_factor: Multiplier on the apparent mass of eqs. (3)-(4)
+            [-]; 1 applies them as documented, 0 removes them.
 
     """
 
@@ -105,11 +98,9 @@ class CanopyParams:
         """
         Reject non-physical values.
 
-        Raises
-        ------
-        ValueError
-            If a diameter, coefficient or mass is not positive and
-            finite, or the apparent-mass factor is negative.
+        Raises:
+            ValueError: If a diameter, coefficient or mass is not positive and
+                finite, or the apparent-mass factor is negative.
 
         """
         for field_name in ('nominal_diameter_m', 'drag_coefficient', 'suspended_mass_kg',
@@ -150,17 +141,14 @@ class CanopyParams:
         """
         Apparent mass terms of eqs. (3)-(4), made masses with the air density.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape ``S``.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
 
-        Returns
-        -------
-        Shape ``S + (3,)``: ``[alpha11, alpha22, alpha33]`` [kg] along ENU
-        east, north, up (the point-mass axes are aligned with the inertial
-        axes, paper p. 3), with ``alpha33 = factor * rho (4/3) pi (Dp/2)^3``
-        and ``alpha11 = alpha22 = alpha33 / 2``.
+        Returns:
+            Shape ``S + (3,)``: ``[alpha11, alpha22, alpha33]`` [kg] along ENU
+            east, north, up (the point-mass axes are aligned with the inertial
+            axes, paper p. 3), with ``alpha33 = factor * rho (4/3) pi (Dp/2)^3``
+            and ``alpha11 = alpha22 = alpha33 / 2``.
 
         """
         rho = np.asarray(air_density_kg_m3, dtype=np.float64)
@@ -171,14 +159,11 @@ class CanopyParams:
         """
         Diagonal of the mass matrix of eq. (16), m + alpha_ii.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape ``S``.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
 
-        Returns
-        -------
-        Shape ``S + (3,)``: ``[m + alpha11, m + alpha22, m + alpha33]`` [kg].
+        Returns:
+            Shape ``S + (3,)``: ``[m + alpha11, m + alpha22, m + alpha33]`` [kg].
 
         """
         return self.suspended_mass_kg + self.apparent_mass_kg(air_density_kg_m3)
@@ -193,17 +178,13 @@ class CanopyParams:
         gamma`` with ``k = rho C_D S / 2`` and ``V_T^2 = u^2 + w^2``, so
         ``u = gamma w`` and ``w = sqrt(m g / k) (1 + gamma^2)^(-1/4)``.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape.
-        glide_ratio
-            Horizontal over vertical airspeed gamma [-] (0 for an
-            uncontrolled canopy), broadcastable against the density.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape.
+            glide_ratio: Horizontal over vertical airspeed gamma [-] (0 for an
+                uncontrolled canopy), broadcastable against the density.
 
-        Returns
-        -------
-        Descent speed w [m/s, positive down], broadcast shape.
+        Returns:
+            Descent speed w [m/s, positive down], broadcast shape.
 
         """
         rho = np.asarray(air_density_kg_m3, dtype=np.float64)
@@ -247,20 +228,15 @@ def get_canopy(name: str) -> CanopyParams:
     """
     Look a canopy parameter set up by name.
 
-    Parameters
-    ----------
-    name
-        ``'c9'`` or ``'g12'`` (case-insensitive; ``'C-9'`` and ``'G-12'``
-        are accepted too).
+    Args:
+        name: ``'c9'`` or ``'g12'`` (case-insensitive; ``'C-9'`` and ``'G-12'``
+            are accepted too).
 
-    Returns
-    -------
-    The frozen parameter set.
+    Returns:
+        The frozen parameter set.
 
-    Raises
-    ------
-    ValueError
-        If the name is not known; the message lists the valid names.
+    Raises:
+        ValueError: If the name is not known; the message lists the valid names.
 
     """
     key = name.strip().lower().replace('-', '').replace('_', '')
@@ -296,22 +272,16 @@ def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
     ``C_D0 = 2 m g / (rho v^2 S0)``. Optional: ``name`` (default ``source``'s stem),
     ``apparent_mass_factor`` (default 1), ``profile_diameter_ratio`` (default 0.67).
 
-    Parameters
-    ----------
-    data
-        The parsed file (a mapping).
-    source
-        What to name in errors (the file's path).
+    Args:
+        data: The parsed file (a mapping).
+        source: What to name in errors (the file's path).
 
-    Returns
-    -------
-    The parameter set.
+    Returns:
+        The parameter set.
 
-    Raises
-    ------
-    CanopyFileError
-        One line naming the source and the key: an unknown or missing key, a
-        value that is not a positive finite number, or both C_D0 and a descent rate.
+    Raises:
+        CanopyFileError: One line naming the source and the key: an unknown or missing key, a
+            value that is not a positive finite number, or both C_D0 and a descent rate.
 
     """
     if not isinstance(data, Mapping):
@@ -387,11 +357,9 @@ def load_canopy_file(path: str | os.PathLike[str]) -> CanopyParams:
     """
     Read a canopy parameter file (YAML, or JSON, which YAML reads too).
 
-    Raises
-    ------
-    CanopyFileError
-        If the file cannot be read or parsed, or is malformed
-        (see :func:`canopy_from_mapping`).
+    Raises:
+        CanopyFileError: If the file cannot be read or parsed, or is malformed
+            (see :func:`canopy_from_mapping`).
 
     """
     import yaml
@@ -413,10 +381,8 @@ def load_canopy(spec: str | os.PathLike[str]) -> CanopyParams:
     """
     Resolve a canopy given by name (``c9``, ``g12``) or by parameter file.
 
-    Raises
-    ------
-    ValueError
-        If it is neither a known name nor a readable, valid file (one line).
+    Raises:
+        ValueError: If it is neither a known name nor a readable, valid file (one line).
 
     """
     text = str(spec)

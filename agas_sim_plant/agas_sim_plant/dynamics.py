@@ -97,20 +97,14 @@ def draw_turn_rate_deg_s(rng: np.random.Generator, n: int, mean: float = 1.8,
     """
     Draw each drop's constant turn rate (paper: normal, mean 1.8, sd 1.0 deg/s).
 
-    Parameters
-    ----------
-    rng
-        Source of the draw (one vectorized call).
-    n
-        Number of drops.
-    mean
-        Mean turn rate [deg/s, clockwise seen from above].
-    sd
-        Standard deviation [deg/s].
+    Args:
+        rng: Source of the draw (one vectorized call).
+        n: Number of drops.
+        mean: Mean turn rate [deg/s, clockwise seen from above].
+        sd: Standard deviation [deg/s].
 
-    Returns
-    -------
-    Shape (n,): turn rates [deg/s].
+    Returns:
+        Shape (n,): turn rates [deg/s].
 
     """
     return rng.normal(mean, sd, size=n)
@@ -121,18 +115,13 @@ def heading_at_deg(initial_heading_deg: ArrayLike, turn_rate_deg_s: ArrayLike,
     """
     Compass heading of riser A after a constant-rate turn.
 
-    Parameters
-    ----------
-    initial_heading_deg
-        Heading at t = 0 [deg, 0 = north, clockwise].
-    turn_rate_deg_s
-        Turn rate [deg/s].
-    t_s
-        Time since release [s]. All three broadcast together.
+    Args:
+        initial_heading_deg: Heading at t = 0 [deg, 0 = north, clockwise].
+        turn_rate_deg_s: Turn rate [deg/s].
+        t_s: Time since release [s]. All three broadcast together.
 
-    Returns
-    -------
-    ``(heading0 + rate t) mod 360`` [deg] in [0, 360).
+    Returns:
+        ``(heading0 + rate t) mod 360`` [deg] in [0, 360).
 
     """
     heading = np.mod(np.asarray(initial_heading_deg, dtype=np.float64)
@@ -145,18 +134,14 @@ def body_to_enu(vec_body: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
     """
     Rotate horizontal vectors from body axes (x forward, y right) to (east, north).
 
-    Parameters
-    ----------
-    vec_body
-        Shape (N, 2): (x, y) in body axes, x along riser A.
-    heading_deg
-        Shape (N,): compass heading of x [deg].
+    Args:
+        vec_body: Shape (N, 2): (x, y) in body axes, x along riser A.
+        heading_deg: Shape (N,): compass heading of x [deg].
 
-    Returns
-    -------
-    Shape (N, 2): ``east = x sin h + y cos h``, ``north = x cos h - y sin h``
-    (the inverse of ``ARCHITECTURE.md``'s ``x_b = e sin h + n cos h``,
-    ``y_b = e cos h - n sin h``; the matrix is its own inverse).
+    Returns:
+        Shape (N, 2): ``east = x sin h + y cos h``, ``north = x cos h - y sin h``
+        (the inverse of ``ARCHITECTURE.md``'s ``x_b = e sin h + n cos h``,
+        ``y_b = e cos h - n sin h``; the matrix is its own inverse).
 
     """
     vec = np.asarray(vec_body, dtype=np.float64)
@@ -170,16 +155,12 @@ def enu_to_body(vec_enu: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
     """
     Rotate horizontal vectors from (east, north) to body axes (eq. 1, heading only).
 
-    Parameters
-    ----------
-    vec_enu
-        Shape (N, 2): (east, north).
-    heading_deg
-        Shape (N,): compass heading of the body x axis [deg].
+    Args:
+        vec_enu: Shape (N, 2): (east, north).
+        heading_deg: Shape (N,): compass heading of the body x axis [deg].
 
-    Returns
-    -------
-    Shape (N, 2): (x forward, y right).
+    Returns:
+        Shape (N, 2): (x forward, y right).
 
     """
     return body_to_enu(vec_enu, heading_deg)
@@ -190,18 +171,13 @@ class PointMassConstants:
     """
     Canopy constants of the equations of motion, precomputed once.
 
-    Attributes
-    ----------
-    mass_kg
-        m [kg].
-    weight_n
-        m g [N].
-    half_drag_area_m2
-        C_D S / 2 [m^2], so that the drag per unit
-        air-relative velocity is ``half_drag_area * rho * V_T``.
-    apparent_volume_m3
-        ``apparent_mass_factor (4/3) pi (Dp/2)^3`` [m^3]:
-        alpha33 = rho times this, alpha11 = alpha22 = half of it.
+    Attributes:
+        mass_kg: m [kg].
+        weight_n: m g [N].
+        half_drag_area_m2: C_D S / 2 [m^2], so that the drag per unit
+            air-relative velocity is ``half_drag_area * rho * V_T``.
+        apparent_volume_m3: ``apparent_mass_factor (4/3) pi (Dp/2)^3`` [m^3]:
+            alpha33 = rho times this, alpha11 = alpha22 = half of it.
 
     """
 
@@ -225,27 +201,18 @@ def state_derivative(state: FloatArray, air_density_kg_m3: FloatArray,
     """
     Time derivative of the point-mass state (eqs. 5, 16, 19).
 
-    Parameters
-    ----------
-    state
-        Shape (6, N): rows east, north, up position [m] (up = height
-        above ground), then east, north, up ground velocity [m/s].
-    air_density_kg_m3
-        Shape (N,): density at each drop's altitude.
-    wind_east_m_s
-        Shape (N,): wind-to east component at each drop.
-    wind_north_m_s
-        Shape (N,): wind-to north component.
-    glide_east
-        Shape (N,) or 0.0: control glide vector, east [-].
-    glide_north
-        Shape (N,) or 0.0: control glide vector, north [-].
-    constants
-        Canopy constants.
+    Args:
+        state: Shape (6, N): rows east, north, up position [m] (up = height
+            above ground), then east, north, up ground velocity [m/s].
+        air_density_kg_m3: Shape (N,): density at each drop's altitude.
+        wind_east_m_s: Shape (N,): wind-to east component at each drop.
+        wind_north_m_s: Shape (N,): wind-to north component.
+        glide_east: Shape (N,) or 0.0: control glide vector, east [-].
+        glide_north: Shape (N,) or 0.0: control glide vector, north [-].
+        constants: Canopy constants.
 
-    Returns
-    -------
-    Shape (6, N): velocity [m/s] then acceleration [m/s^2], ENU.
+    Returns:
+        Shape (6, N): velocity [m/s] then acceleration [m/s^2], ENU.
 
     """
     air_east = state[3] - wind_east_m_s
@@ -271,22 +238,15 @@ def acceleration_enu_m_s2(vel_enu_m_s: ArrayLike, wind_enu_m_s: ArrayLike,
     """
     Ground-frame acceleration of eq. (19) for drops in row layout.
 
-    Parameters
-    ----------
-    vel_enu_m_s
-        Shape (N, 3): ground velocity (east, north, up) [m/s].
-    wind_enu_m_s
-        Shape (N, 2): wind-to velocity at each drop [m/s].
-    air_density_kg_m3
-        Shape (N,): air density [kg/m^3].
-    glide_enu
-        Shape (N, 2): control glide vector in ENU axes [-].
-    canopy
-        Canopy parameters.
+    Args:
+        vel_enu_m_s: Shape (N, 3): ground velocity (east, north, up) [m/s].
+        wind_enu_m_s: Shape (N, 2): wind-to velocity at each drop [m/s].
+        air_density_kg_m3: Shape (N,): air density [kg/m^3].
+        glide_enu: Shape (N, 2): control glide vector in ENU axes [-].
+        canopy: Canopy parameters.
 
-    Returns
-    -------
-    Shape (N, 3): dV_G/dt (east, north, up) [m/s^2].
+    Returns:
+        Shape (N, 3): dV_G/dt (east, north, up) [m/s^2].
 
     """
     vel = np.asarray(vel_enu_m_s, dtype=np.float64)
@@ -305,21 +265,16 @@ def rk4_step(state: FloatArray, dt_s: float,
     """
     One classical fourth-order Runge-Kutta step.
 
-    Parameters
-    ----------
-    state
-        Shape (6, N) state at the start of the step (see
-        :func:`state_derivative`).
-    dt_s
-        Step [s].
-    derivative
-        ``derivative(state, stage)`` with ``stage`` 0, 1 or 2 for
-        the start, middle and end of the step (the time-dependent inputs,
-        heading and actuator response, are evaluated there).
+    Args:
+        state: Shape (6, N) state at the start of the step (see
+            :func:`state_derivative`).
+        dt_s: Step [s].
+        derivative: ``derivative(state, stage)`` with ``stage`` 0, 1 or 2 for
+            the start, middle and end of the step (the time-dependent inputs,
+            heading and actuator response, are evaluated there).
 
-    Returns
-    -------
-    Shape (6, N): the state at the end of the step.
+    Returns:
+        Shape (6, N): the state at the end of the step.
 
     """
     half = 0.5 * dt_s

@@ -56,32 +56,21 @@ class PlantState:
     """
     Truth state of N drops (copies; changing them does not change the plant).
 
-    Attributes
-    ----------
-    pos_enu_m
-        Shape (N, 3): position (east, north, up) [m] in the target's
-        ENU frame; up is the height above ground level.
-    vel_enu_m_s
-        Shape (N, 3): ground velocity (east, north, up) [m/s].
-    heading_deg
-        Shape (N,): compass heading of riser A [deg, 0 = north,
-        clockwise], in [0, 360).
-    response_body
-        Shape (N, 2): actuator response glide vector in body
-        axes (x forward, y right) [-].
-    released
-        Shape (N, 4) bool: risers A, B, C, D released.
-    inputs_used
-        Shape (N,) int: releases so far.
-    t_s
-        Shape (N,): time since release [s] (the landing time once landed).
-    landed
-        Shape (N,) bool.
-    landing_enu_m
-        Shape (N, 2): touchdown point (east, north) [m], NaN
-        until landed.
-    landing_t_s
-        Shape (N,): touchdown time [s], NaN until landed.
+    Attributes:
+        pos_enu_m: Shape (N, 3): position (east, north, up) [m] in the target's
+            ENU frame; up is the height above ground level.
+        vel_enu_m_s: Shape (N, 3): ground velocity (east, north, up) [m/s].
+        heading_deg: Shape (N,): compass heading of riser A [deg, 0 = north,
+            clockwise], in [0, 360).
+        response_body: Shape (N, 2): actuator response glide vector in body
+            axes (x forward, y right) [-].
+        released: Shape (N, 4) bool: risers A, B, C, D released.
+        inputs_used: Shape (N,) int: releases so far.
+        t_s: Shape (N,): time since release [s] (the landing time once landed).
+        landed: Shape (N,) bool.
+        landing_enu_m: Shape (N, 2): touchdown point (east, north) [m], NaN
+            until landed.
+        landing_t_s: Shape (N,): touchdown time [s], NaN until landed.
 
     """
 
@@ -114,38 +103,26 @@ class Plant:
     """
     N drops of one canopy type stepped together (3-DOF, RK4, fixed step).
 
-    Parameters
-    ----------
-    canopy
-        Canopy parameter set (shared by all drops).
-    wind
-        Actual wind, one row per drop or a single row for all.
-    initial_pos_enu_m
-        Shape (N, 3): release position (east, north,
-        height above ground) [m].
-    initial_heading_deg
-        Shape (N,): heading of riser A at release [deg].
-    turn_rate_deg_s
-        Shape (N,): constant turn rate [deg/s]
-        (``dynamics.draw_turn_rate_deg_s``).
-    actuator
-        Actuator parameters (shared).
-    dt_s
-        Integration step [s].
-    ground_msl_m
-        Altitude of the ground (the target) above mean sea level
-        [m], for the air density.
-    initial_vel_enu_m_s
-        Shape (N, 3) ground velocity at release [m/s].
-        Default: the wind at the release altitude horizontally, and the
-        still-air steady descent speed at the release altitude downward
-        (the canopy is taken as already inflated and in equilibrium).
+    Args:
+        canopy: Canopy parameter set (shared by all drops).
+        wind: Actual wind, one row per drop or a single row for all.
+        initial_pos_enu_m: Shape (N, 3): release position (east, north,
+            height above ground) [m].
+        initial_heading_deg: Shape (N,): heading of riser A at release [deg].
+        turn_rate_deg_s: Shape (N,): constant turn rate [deg/s]
+            (``dynamics.draw_turn_rate_deg_s``).
+        actuator: Actuator parameters (shared).
+        dt_s: Integration step [s].
+        ground_msl_m: Altitude of the ground (the target) above mean sea level
+            [m], for the air density.
+        initial_vel_enu_m_s: Shape (N, 3) ground velocity at release [m/s].
+            Default: the wind at the release altitude horizontally, and the
+            still-air steady descent speed at the release altitude downward
+            (the canopy is taken as already inflated and in equilibrium).
 
-    Raises
-    ------
-    ValueError
-        On inconsistent shapes, a non-positive ``dt_s``, or a wind
-        profile whose row count is neither N nor 1.
+    Raises:
+        ValueError: On inconsistent shapes, a non-positive ``dt_s``, or a wind
+            profile whose row count is neither N nor 1.
 
     """
 
@@ -260,20 +237,15 @@ class Plant:
         """
         Return the number of plant steps in ``duration_s``.
 
-        Parameters
-        ----------
-        duration_s
-            Duration [s], >= 0, a whole multiple of ``dt_s``.
+        Args:
+            duration_s: Duration [s], >= 0, a whole multiple of ``dt_s``.
 
-        Returns
-        -------
-        ``duration_s / dt_s`` as an int.
+        Returns:
+            ``duration_s / dt_s`` as an int.
 
-        Raises
-        ------
-        ValueError
-            If the duration is negative or not a whole multiple of
-            ``dt_s`` (within 1e-9 relative).
+        Raises:
+            ValueError: If the duration is negative or not a whole multiple of
+                ``dt_s`` (within 1e-9 relative).
 
         """
         n_steps = whole_steps(duration_s, self._dt_s)
@@ -286,21 +258,16 @@ class Plant:
         """
         Advance every drop still flying by ``duration_s``, holding the command.
 
-        Parameters
-        ----------
-        released_cmd
-            Shape (N, 4) bool (or (4,) for all drops): risers
-            A, B, C, D commanded released. Applied at the start (new
-            releases counted, refused over an enforced budget) and held.
-            Ignored for landed drops.
-        duration_s
-            Whole multiple of ``dt_s`` [s].
+        Args:
+            released_cmd: Shape (N, 4) bool (or (4,) for all drops): risers
+                A, B, C, D commanded released. Applied at the start (new
+                releases counted, refused over an enforced budget) and held.
+                Ignored for landed drops.
+            duration_s: Whole multiple of ``dt_s`` [s].
 
-        Raises
-        ------
-        ValueError
-            If the duration is not a whole multiple of ``dt_s`` or
-            the command has the wrong shape.
+        Raises:
+            ValueError: If the duration is not a whole multiple of ``dt_s`` or
+                the command has the wrong shape.
 
         """
         self._advance(released_cmd, self.steps_in(duration_s))
@@ -310,18 +277,14 @@ class Plant:
         """
         Step every drop until it lands, holding the command, and return its positions.
 
-        Parameters
-        ----------
-        released_cmd
-            Riser command, as for :meth:`step`, held to the ground.
-        chunk_steps
-            Steps per compiled call (memory of the trace: M x chunk x 3).
+        Args:
+            released_cmd: Riser command, as for :meth:`step`, held to the ground.
+            chunk_steps: Steps per compiled call (memory of the trace: M x chunk x 3).
 
-        Returns
-        -------
-        Per drop, shape (K + 1, 3): its position (east, north, up) [m] now
-        and after each of its K steps, the last its touchdown point (up = 0);
-        the same numbers as :attr:`state` read after every ``step`` of ``dt_s``.
+        Returns:
+            Per drop, shape (K + 1, 3): its position (east, north, up) [m] now
+            and after each of its K steps, the last its touchdown point (up = 0);
+            the same numbers as :attr:`state` read after every ``step`` of ``dt_s``.
 
         """
         pieces: list[list[FloatArray]] = [[self._state[0:3, i][np.newaxis, :].copy()]
@@ -340,24 +303,19 @@ class Plant:
         The steps run in compiled code (:mod:`agas_sim_plant.stepping`), with the
         heading's sines and cosines at every RK4 stage time computed here by numpy.
 
-        Parameters
-        ----------
-        released_cmd
-            Riser command, as for :meth:`step`.
-        n_steps
-            Number of steps >= 0.
-        trace_rows
-            Record the first ``trace_rows`` (0 to 6) state rows of every
-            drop flying at the start after each of its steps.
+        Args:
+            released_cmd: Riser command, as for :meth:`step`.
+            n_steps: Number of steps >= 0.
+            trace_rows: Record the first ``trace_rows`` (0 to 6) state rows of every
+                drop flying at the start after each of its steps.
 
-        Returns
-        -------
-        ``(trace, drops, drop_steps)``: ``drops`` the M drops flying at the
-        start; ``drop_steps`` (M,) the steps each flew (``n_steps``, or up to
-        and including the one it landed in); ``trace`` of shape (M, T,
-        trace_rows) with T = ``drop_steps.max()``: ``trace[j, s]`` the state of
-        drop ``drops[j]`` after step ``s``, its touchdown state at the step it
-        landed (rows after that are unset).
+        Returns:
+            ``(trace, drops, drop_steps)``: ``drops`` the M drops flying at the
+            start; ``drop_steps`` (M,) the steps each flew (``n_steps``, or up to
+            and including the one it landed in); ``trace`` of shape (M, T,
+            trace_rows) with T = ``drop_steps.max()``: ``trace[j, s]`` the state of
+            drop ``drops[j]`` after step ``s``, its touchdown state at the step it
+            landed (rows after that are unset).
 
         """
         n = self.n_drops

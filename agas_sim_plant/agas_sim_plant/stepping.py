@@ -203,51 +203,36 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
     """
     Step M drops ``n_steps`` RK4 steps, each until it lands (in place).
 
-    Parameters
-    ----------
-    state
-        Shape (6, M), C-contiguous: state of each drop (``dynamics``),
-        updated in place to the state after the last step, or to the
-        interpolated touchdown state of a drop that landed.
-    response
-        Shape (2, M): actuator response at the start, updated in place.
-    target
-        Shape (2, M): target glide vector held over the steps.
-    decay_half, decay_full
-        Shape (M,): response decay over half and a whole step.
-    sin_h, cos_h
-        Shape (n_steps, 3, M): sine and cosine of the heading [rad] at
-        the start, middle and end of every step (used when ``controlled``).
-    controlled
-        Whether any drop has a non-zero target or response (otherwise
-        the control force is exactly zero and the response is held).
-    row_base
-        Shape (M,): flat index of each drop's first wind level.
-    wind
-        ``(grid, inv_uniform_step, east, north, east_slope, north_slope)``
-        of the :class:`~agas_sim_plant.wind.WindProfile`.
-    ground_msl_m
-        Ground altitude above mean sea level [m].
-    density
-        ``(table, slope, limits)`` of :mod:`agas_sim_plant.atmosphere`.
-    constants
-        ``(mass_kg, weight_n, half_drag_area_m2, apparent_volume_m3)``.
-    dt_s
-        Step [s].
-    steps0
-        Steps done before (the first step starts at ``steps0 * dt_s``).
-    n_steps
-        Steps to do.
-    trace
-        Shape (M, T, R) with T >= n_steps and R <= 6 (or T = R = 0):
-        the first R state rows of drop j after its step s go to
-        ``trace[j, s]``, up to and including its touchdown state.
+    Args:
+        state: Shape (6, M), C-contiguous: state of each drop (``dynamics``),
+            updated in place to the state after the last step, or to the
+            interpolated touchdown state of a drop that landed.
+        response: Shape (2, M): actuator response at the start, updated in place.
+        target: Shape (2, M): target glide vector held over the steps.
+        decay_half: Shape (M,): response decay over half a step.
+        decay_full: Shape (M,): response decay over a whole step.
+        sin_h: Shape (n_steps, 3, M): sine of the heading [rad] at the start, middle
+            and end of every step (used when ``controlled``).
+        cos_h: Shape (n_steps, 3, M): cosine of the heading, as ``sin_h``.
+        controlled: Whether any drop has a non-zero target or response (otherwise
+            the control force is exactly zero and the response is held).
+        row_base: Shape (M,): flat index of each drop's first wind level.
+        wind: ``(grid, inv_uniform_step, east, north, east_slope, north_slope)``
+            of the :class:`~agas_sim_plant.wind.WindProfile`.
+        ground_msl_m: Ground altitude above mean sea level [m].
+        density: ``(table, slope, limits)`` of :mod:`agas_sim_plant.atmosphere`.
+        constants: ``(mass_kg, weight_n, half_drag_area_m2, apparent_volume_m3)``.
+        dt_s: Step [s].
+        steps0: Steps done before (the first step starts at ``steps0 * dt_s``).
+        n_steps: Steps to do.
+        trace: Shape (M, T, R) with T >= n_steps and R <= 6 (or T = R = 0):
+            the first R state rows of drop j after its step s go to
+            ``trace[j, s]``, up to and including its touchdown state.
 
-    Returns
-    -------
-    ``(drop_steps, landed, landing_t_s)``, per drop: the steps it flew
-    (``n_steps``, or up to and including the one it landed in), whether it
-    landed in these steps, and when [s] (NaN if not).
+    Returns:
+        ``(drop_steps, landed, landing_t_s)``, per drop: the steps it flew
+        (``n_steps``, or up to and including the one it landed in), whether it
+        landed in these steps, and when [s] (NaN if not).
 
     """
     m = state.shape[1]

@@ -230,10 +230,12 @@ def node_parameters(scenario: DropScenario, files: Mapping[str, Path],
         models: canopy, actuator, GPS and compass parameters (batch default), as the
             nodes' ``canopy_model.*``, ``actuator.*``, ``gps_sa_on.*``, ``gps_sa_off.*`` and
             ``compass.*`` parameters.
-        law: the guidance law by name; law_params: its parameter values.
-        gps_period_s, compass_period_s: sensor periods (default: the control period), as
-            ``batch.fly`` takes them: the plant's lockstep step is the GPS period, the
-            guidance still decides once per control period.
+        law: the guidance law by name.
+        law_params: its parameter values.
+        gps_period_s: GPS period (default: the control period), as ``batch.fly`` takes
+            it: the plant's lockstep step is the GPS period, the guidance still decides
+            once per control period.
+        compass_period_s: compass period (default: the control period).
 
     Returns:
         node name -> parameters. The plant's dict lacks ``release_east_m`` /

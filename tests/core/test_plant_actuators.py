@@ -28,9 +28,8 @@ def _glide_history(command_on: list[bool], hold_s: float, after_s: float,
     """
     Fly a C-9 in still air from 1200 m AGL over sea level, holding a command then none.
 
-    Returns
-    -------
-    ``(t_s, glide_ratio, horizontal ground velocity (M, 2))``, sampled every step.
+    Returns:
+        ``(t_s, glide_ratio, horizontal ground velocity (M, 2))``, sampled every step.
 
     """
     plant = Plant(C9, STILL_AIR, [[0.0, 0.0, 1200.0]], [heading_deg], [0.0])

@@ -61,23 +61,18 @@ class Observation:
     """
     What the sensors say at one decision, N drops (the law's only view of the world).
 
-    Attributes
-    ----------
-    fix_enu_m
-        (N, 3) GPS fix in the plan's ENU frame (east, north, height above the target
-        ground), m; NaN where there is none.
-    heading_deg
-        (N,) compass heading of body x (riser A), degrees clockwise from north.
-    t_s
-        (N,) time of the fix (its stamp), s.  Only differences are meaningful: the
-        simulation counts from the release, hardware from the epoch.
-    valid
-        (N,) bool, False where the fix, the heading or the plan failed the data checks
-        (or the drop has landed): the law must release nothing for that row.
-    ground_velocity_enu_m_s
-        (N, 3) ground velocity from a driver (e.g. ``geometry_msgs/TwistWithCovarianceStamped``
-        of a GNSS receiver), ENU, m/s; NaN where no driver publishes one (the batch
-        engine and the simulated graph never do).
+    Attributes:
+        fix_enu_m: (N, 3) GPS fix in the plan's ENU frame (east, north, height above the target
+            ground), m; NaN where there is none.
+        heading_deg: (N,) compass heading of body x (riser A), degrees clockwise from north.
+        t_s: (N,) time of the fix (its stamp), s.  Only differences are meaningful: the
+            simulation counts from the release, hardware from the epoch.
+        valid: (N,) bool, False where the fix, the heading or the plan failed the data checks
+            (or the drop has landed): the law must release nothing for that row.
+        ground_velocity_enu_m_s:
+            (N, 3) ground velocity from a driver (e.g. ``geometry_msgs/TwistWithCovarianceStamped``
+            of a GNSS receiver), ENU, m/s; NaN where no driver publishes one (the batch
+            engine and the simulated graph never do).
 
     """
 
@@ -93,10 +88,8 @@ class Observation:
            ground_velocity_enu_m_s: ArrayLike | None = None) -> Observation:
         """Build an observation from array-likes (valid None = all; velocity None = NaN).
 
-        Raises
-        ------
-        ValueError
-            if the shapes disagree.
+        Raises:
+            ValueError: if the shapes disagree.
 
         """
         fix = np.asarray(fix_enu_m, dtype=np.float64)
@@ -254,11 +247,9 @@ class Law:
     def make_params(self, values: Mapping[str, Any], base: GuidanceParams) -> Any:
         """Return ``params_type`` from its defaults, ``values`` and the budget of ``base``.
 
-        Raises
-        ------
-        LawError
-            for an unknown key, a budget key, a value of the wrong type or a value the
-            parameter dataclass refuses (its ValueError text).
+        Raises:
+            LawError: for an unknown key, a budget key, a value of the wrong type or a value the
+                parameter dataclass refuses (its ValueError text).
 
         """
         defaults = self.param_defaults()
@@ -294,10 +285,8 @@ class Law:
     def state_from_json(self, data: Mapping[str, Any]) -> Any:
         """Return the N = 1 state of :meth:`state_to_json`'s data.
 
-        Raises
-        ------
-        ValueError
-            for a missing or malformed field.
+        Raises:
+            ValueError: for a missing or malformed field.
 
         """
         names = [f.name for f in dataclasses.fields(self.state_type)]

@@ -102,11 +102,9 @@ def _load(target: str) -> Any:
 def get_law(name: str) -> GuidanceLaw:
     """Return the law called ``name``.
 
-    Raises
-    ------
-    LawError
-        naming the law and the known ones, if there is no such law or it cannot be
-        loaded.
+    Raises:
+        LawError: naming the law and the known ones, if there is no such law or it cannot be
+            loaded.
 
     """
     info = _info(name)

@@ -44,76 +44,59 @@ class WindModelParams:
     vector RMS of ``forecast_error_rms_m_s + forecast_error_growth_m_s_per_h *
     age`` (see :func:`forecast_error_rms_m_s`).
 
-    Attributes
-    ----------
-    altitude_top_m
-        Top of the default altitude grid [m AGL]; judgment,
-        covers release altitudes to 4 km AGL.
-    altitude_step_m
-        Spacing of the default grid [m]; judgment, finer
-        than the perturbation correlation length.
-    reference_height_m
-        Height of the surface wind [m]; the WMO standard
-        anemometer height of 10 m.
-    floor_height_m
-        Below this height the power law is held constant [m];
-        judgment (keeps the wind finite and non-zero at the ground).
-    surface_speed_min_m_s
-        Lower end of the 10-m speed distribution [m/s];
-        judgment.
-    surface_speed_max_m_s
-        Upper end [m/s]; judgment: about the 13-kn
-        (6.7 m/s) surface-wind limit usual for cargo airdrop.
-    shear_exponent
-        Power-law exponent p [-]; the 1/7 law for a neutral
-        surface layer over open terrain (textbook value, e.g. Peterson &
-        Hennessey, J. Appl. Meteor. 17, 1978).
-    boundary_layer_top_m
-        Height h_bl where the power law and the veer end
-        [m]; judgment: a typical daytime mixed-layer depth of about 1 km.
-    upper_shear_m_s_per_m
-        Linear speed increase above h_bl [(m/s)/m];
-        judgment, 2 m/s per km.
-    veer_mean_deg
-        Mean clockwise turning of direction-from across the
-        boundary layer [deg]; Ekman veering of 10-40 deg in the northern
-        hemisphere (textbook, e.g. Stull 1988), judgment for the value.
-    veer_sd_deg
-        Its standard deviation [deg]; judgment.
-    perturbation_sd_m_s
-        Per-component standard deviation of the actual
-        profile's departure from the smooth profile [m/s]; judgment
-        (sounding-to-sounding structure of about 1 m/s).
-    perturbation_correlation_m
-        Its correlation length L [m]; judgment.
-    forecast_error_rms_m_s
-        Vector RMS forecast error at age 0 [m/s];
-        judgment (no source read gives the error of a zero-age forecast).
-        For scale: a GPS dropsonde measures the wind to 0.5-2.0 m/s (Hock &
-        Franklin, "The NCAR GPS Dropwindsonde", Bull. Amer. Meteor. Soc.
-        80(3), 1999), so 2 m/s is a fresh profile's error at the top of a
-        measurement's. With the correlation length below, a 30-min-old
-        forecast differs from the actual by a median of about 4 m/s at its
-        worst level over 0-1000 m, the de Lassat de Pressigny figure quoted
-        in REFERENCE.md (``tests/core/test_plant_wind.py`` checks it).
-    forecast_error_growth_m_s_per_h
-        Growth of the vector RMS with age
-        [(m/s)/h]; judgment, and in effect the calibration of the Monte
-        Carlo: 0.5 m/s/h (5 m/s for a 6-h-old forecast) puts the 600-drop
-        CEP at 67.7 m beside the paper's 64 m, and 0.25 or 1.0 m/s/h give
-        49.5 or 133.5 m (README, sensitivity table). Verification of
-        forecasts against aircraft reports (Schwartz, Benjamin, Green &
-        Jardin, "Accuracy of RUC-1 and RUC-2 Wind and Aircraft Trajectory
-        Forecasts by Comparison with ACARS Observations", Wea. Forecasting
-        15(3), 2000) and the hourly-updated RUC (Benjamin et al., "An Hourly
-        Assimilation-Forecast Cycle: The RUC", Mon. Wea. Rev. 132(2), 2004)
-        say that wind errors grow with wind speed and altitude and that
-        forecasts from more recent observations are more accurate; the parts
-        of them read here (abstract, introduction) give no growth rate.
-    forecast_error_correlation_m
-        Correlation length of the forecast error
-        along altitude [m]; judgment, fitted with the base error above to
-        the 4-m/s-over-1000-m figure.
+    Attributes:
+        altitude_top_m: Top of the default altitude grid [m AGL]; judgment,
+            covers release altitudes to 4 km AGL.
+        altitude_step_m: Spacing of the default grid [m]; judgment, finer
+            than the perturbation correlation length.
+        reference_height_m: Height of the surface wind [m]; the WMO standard
+            anemometer height of 10 m.
+        floor_height_m: Below this height the power law is held constant [m];
+            judgment (keeps the wind finite and non-zero at the ground).
+        surface_speed_min_m_s: Lower end of the 10-m speed distribution [m/s];
+            judgment.
+        surface_speed_max_m_s: Upper end [m/s]; judgment: about the 13-kn
+            (6.7 m/s) surface-wind limit usual for cargo airdrop.
+        shear_exponent: Power-law exponent p [-]; the 1/7 law for a neutral
+            surface layer over open terrain (textbook value, e.g. Peterson &
+            Hennessey, J. Appl. Meteor. 17, 1978).
+        boundary_layer_top_m: Height h_bl where the power law and the veer end
+            [m]; judgment: a typical daytime mixed-layer depth of about 1 km.
+        upper_shear_m_s_per_m: Linear speed increase above h_bl [(m/s)/m];
+            judgment, 2 m/s per km.
+        veer_mean_deg: Mean clockwise turning of direction-from across the
+            boundary layer [deg]; Ekman veering of 10-40 deg in the northern
+            hemisphere (textbook, e.g. Stull 1988), judgment for the value.
+        veer_sd_deg: Its standard deviation [deg]; judgment.
+        perturbation_sd_m_s: Per-component standard deviation of the actual
+            profile's departure from the smooth profile [m/s]; judgment
+            (sounding-to-sounding structure of about 1 m/s).
+        perturbation_correlation_m: Its correlation length L [m]; judgment.
+        forecast_error_rms_m_s: Vector RMS forecast error at age 0 [m/s];
+            judgment (no source read gives the error of a zero-age forecast).
+            For scale: a GPS dropsonde measures the wind to 0.5-2.0 m/s (Hock &
+            Franklin, "The NCAR GPS Dropwindsonde", Bull. Amer. Meteor. Soc.
+            80(3), 1999), so 2 m/s is a fresh profile's error at the top of a
+            measurement's. With the correlation length below, a 30-min-old
+            forecast differs from the actual by a median of about 4 m/s at its
+            worst level over 0-1000 m, the de Lassat de Pressigny figure quoted
+            in REFERENCE.md (``tests/core/test_plant_wind.py`` checks it).
+        forecast_error_growth_m_s_per_h: Growth of the vector RMS with age
+            [(m/s)/h]; judgment, and in effect the calibration of the Monte
+            Carlo: 0.5 m/s/h (5 m/s for a 6-h-old forecast) puts the 600-drop
+            CEP at 67.7 m beside the paper's 64 m, and 0.25 or 1.0 m/s/h give
+            49.5 or 133.5 m (README, sensitivity table). Verification of
+            forecasts against aircraft reports (Schwartz, Benjamin, Green &
+            Jardin, "Accuracy of RUC-1 and RUC-2 Wind and Aircraft Trajectory
+            Forecasts by Comparison with ACARS Observations", Wea. Forecasting
+            15(3), 2000) and the hourly-updated RUC (Benjamin et al., "An Hourly
+            Assimilation-Forecast Cycle: The RUC", Mon. Wea. Rev. 132(2), 2004)
+            say that wind errors grow with wind speed and altitude and that
+            forecasts from more recent observations are more accurate; the parts
+            of them read here (abstract, introduction) give no growth rate.
+        forecast_error_correlation_m: Correlation length of the forecast error
+            along altitude [m]; judgment, fitted with the base error above to
+            the 4-m/s-over-1000-m figure.
 
     """
 
@@ -140,12 +123,10 @@ class WindModelParams:
         """
         Reject values the generators cannot use.
 
-        Raises
-        ------
-        ValueError
-            If a value is not finite, a length or the reference height is
-            not positive, a magnitude is negative, or the surface speed range
-            is inverted.
+        Raises:
+            ValueError: If a value is not finite, a length or the reference height is
+                not positive, a magnitude is negative, or the surface speed range
+                is inverted.
 
         """
         for name, value in vars(self).items():
@@ -178,20 +159,15 @@ def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
     """
     Unit-variance exponentially correlated process along altitude.
 
-    Parameters
-    ----------
-    white
-        Shape (N, K, C): independent standard normal draws.
-    altitude_m
-        Shape (K,), increasing [m].
-    correlation_m
-        Correlation length L [m]; corr(h1, h2) = exp(-|h1 - h2| / L).
+    Args:
+        white: Shape (N, K, C): independent standard normal draws.
+        altitude_m: Shape (K,), increasing [m].
+        correlation_m: Correlation length L [m]; corr(h1, h2) = exp(-|h1 - h2| / L).
 
-    Returns
-    -------
-    Shape (N, K, C): ``x[:, 0] = white[:, 0]``, ``x[:, k] = phi_k x[:, k-1] +
-    sqrt(1 - phi_k^2) white[:, k]`` with ``phi_k = exp(-(h_k - h_{k-1}) / L)``.
-    Row ``i`` depends on ``white[i]`` only.
+    Returns:
+        Shape (N, K, C): ``x[:, 0] = white[:, 0]``, ``x[:, k] = phi_k x[:, k-1] +
+        sqrt(1 - phi_k^2) white[:, k]`` with ``phi_k = exp(-(h_k - h_{k-1}) / L)``.
+        Row ``i`` depends on ``white[i]`` only.
 
     """
     phi = np.exp(-np.diff(altitude_m) / correlation_m)
@@ -213,26 +189,18 @@ def random_profiles(rng: np.random.Generator, n: int, altitude_m: ArrayLike | No
     Row ``i`` depends only on the i-th draws, and the same generator state
     gives the same profiles (with N = 1, the same single profile).
 
-    Parameters
-    ----------
-    rng
-        Source of every random draw.
-    n
-        Number of profiles N >= 1.
-    altitude_m
-        Shape (K,) grid [m AGL]; ``None`` for
-        ``params.default_altitude_m()``.
-    params
-        Model magnitudes.
+    Args:
+        rng: Source of every random draw.
+        n: Number of profiles N >= 1.
+        altitude_m: Shape (K,) grid [m AGL]; ``None`` for
+            ``params.default_altitude_m()``.
+        params: Model magnitudes.
 
-    Returns
-    -------
-    Profile with N rows (model in :class:`WindModelParams`).
+    Returns:
+        Profile with N rows (model in :class:`WindModelParams`).
 
-    Raises
-    ------
-    ValueError
-        If ``n < 1``.
+    Raises:
+        ValueError: If ``n < 1``.
 
     """
     if n < 1:
@@ -262,17 +230,13 @@ def forecast_error_rms_m_s(forecast_age_h: ArrayLike,
     """
     Vector RMS of the forecast error against forecast age.
 
-    Parameters
-    ----------
-    forecast_age_h
-        Age of the forecast at the drop [h], any shape.
-    params
-        Model magnitudes.
+    Args:
+        forecast_age_h: Age of the forecast at the drop [h], any shape.
+        params: Model magnitudes.
 
-    Returns
-    -------
-    RMS of the error vector magnitude [m/s], same shape:
-    ``forecast_error_rms_m_s + forecast_error_growth_m_s_per_h * age``.
+    Returns:
+        RMS of the error vector magnitude [m/s], same shape:
+        ``forecast_error_rms_m_s + forecast_error_growth_m_s_per_h * age``.
 
     """
     age = np.asarray(forecast_age_h, dtype=np.float64)
@@ -290,27 +254,19 @@ def forecast_from_actual(rng: np.random.Generator, actual: WindProfile,
     scaled to a vector RMS of ``forecast_error_rms_m_s(age)``. One draw, of
     shape (N, K, 2); row ``i`` depends on the i-th draws and its age only.
 
-    Parameters
-    ----------
-    rng
-        Source of every random draw.
-    actual
-        Profile with N rows.
-    forecast_age_h
-        Shape (N,) or scalar: forecast age at the drop [h],
-        >= 0 (the paper's forecasts were up to 6 h old).
-    params
-        Model magnitudes.
+    Args:
+        rng: Source of every random draw.
+        actual: Profile with N rows.
+        forecast_age_h: Shape (N,) or scalar: forecast age at the drop [h],
+            >= 0 (the paper's forecasts were up to 6 h old).
+        params: Model magnitudes.
 
-    Returns
-    -------
-    Profile with N rows on the same altitude grid.
+    Returns:
+        Profile with N rows on the same altitude grid.
 
-    Raises
-    ------
-    ValueError
-        If an age is negative or not finite, or the shape does not
-        broadcast to (N,).
+    Raises:
+        ValueError: If an age is negative or not finite, or the shape does not
+            broadcast to (N,).
 
     """
     age = np.broadcast_to(np.asarray(forecast_age_h, dtype=np.float64), (actual.n_drops,))

@@ -29,17 +29,13 @@ def wind_enu_from_speed_direction(speed_m_s: ArrayLike,
     """
     Wind-to ENU vector from a meteorological speed and direction-from.
 
-    Parameters
-    ----------
-    speed_m_s
-        Wind speed [m/s], any shape ``S``.
-    direction_from_deg
-        Direction the wind blows from [deg, clockwise from
-        north], broadcastable against ``speed_m_s``.
+    Args:
+        speed_m_s: Wind speed [m/s], any shape ``S``.
+        direction_from_deg: Direction the wind blows from [deg, clockwise from
+            north], broadcastable against ``speed_m_s``.
 
-    Returns
-    -------
-    Shape ``S + (2,)``: (east, north) wind-to velocity [m/s].
+    Returns:
+        Shape ``S + (2,)``: (east, north) wind-to velocity [m/s].
 
     """
     speed = np.asarray(speed_m_s, dtype=np.float64)
@@ -51,15 +47,12 @@ def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArr
     """
     Meteorological speed and direction-from of wind-to ENU vectors.
 
-    Parameters
-    ----------
-    wind_enu_m_s
-        Shape ``S + (2,)``, (east, north) wind-to velocity [m/s].
+    Args:
+        wind_enu_m_s: Shape ``S + (2,)``, (east, north) wind-to velocity [m/s].
 
-    Returns
-    -------
-    ``(speed_m_s, direction_from_deg)``, each shape ``S``; the direction is
-    in [0, 360) degrees clockwise from north, 0 for a calm.
+    Returns:
+        ``(speed_m_s, direction_from_deg)``, each shape ``S``; the direction is
+        in [0, 360) degrees clockwise from north, 0 for a calm.
 
     """
     wind = np.asarray(wind_enu_m_s, dtype=np.float64)
@@ -79,14 +72,11 @@ class WindProfile:
     wind is interpolated linearly; outside the grid it is held at the end
     values.
 
-    Attributes
-    ----------
-    altitude_m
-        Shape (K,), K >= 2, strictly increasing heights above
-        ground level [m].
-    wind_enu_m_s
-        Shape (N, K, 2): wind-to velocity (east, north) [m/s] of
-        drop ``i`` at ``altitude_m[k]``.
+    Attributes:
+        altitude_m: Shape (K,), K >= 2, strictly increasing heights above
+            ground level [m].
+        wind_enu_m_s: Shape (N, K, 2): wind-to velocity (east, north) [m/s] of
+            drop ``i`` at ``altitude_m[k]``.
 
     """
 
@@ -103,11 +93,9 @@ class WindProfile:
         """
         Validate and freeze the arrays, and precompute per-segment slopes.
 
-        Raises
-        ------
-        ValueError
-            On a wrong shape, fewer than 2 levels, non-increasing
-            altitudes or non-finite values.
+        Raises:
+            ValueError: On a wrong shape, fewer than 2 levels, non-increasing
+                altitudes or non-finite values.
 
         """
         altitude = np.array(self.altitude_m, dtype=np.float64)
@@ -158,22 +146,16 @@ class WindProfile:
         """
         Interpolated wind components, the plant's hot path.
 
-        Parameters
-        ----------
-        altitude_m
-            Shape (M,): height above ground level [m] of each query.
-        rows
-            Shape (M,): the profile row of each query. ``None`` means row
-            ``i`` for query ``i`` (M = N), or row 0 for all when N = 1.
+        Args:
+            altitude_m: Shape (M,): height above ground level [m] of each query.
+            rows: Shape (M,): the profile row of each query. ``None`` means row
+                ``i`` for query ``i`` (M = N), or row 0 for all when N = 1.
 
-        Returns
-        -------
-        ``(east_m_s, north_m_s)``, each shape (M,): wind-to components.
+        Returns:
+            ``(east_m_s, north_m_s)``, each shape (M,): wind-to components.
 
-        Raises
-        ------
-        ValueError
-            If ``rows`` is None, N > 1 and M != N.
+        Raises:
+            ValueError: If ``rows`` is None, N > 1 and M != N.
 
         """
         h = np.asarray(altitude_m, dtype=np.float64)
@@ -194,16 +176,12 @@ class WindProfile:
         """
         Interpolate at heights ``h`` in the rows starting at flat index ``row_base``.
 
-        Parameters
-        ----------
-        h
-            Shape (M,): heights above ground level [m].
-        row_base
-            Shape (M,) or scalar: ``K * row`` for each query.
+        Args:
+            h: Shape (M,): heights above ground level [m].
+            row_base: Shape (M,) or scalar: ``K * row`` for each query.
 
-        Returns
-        -------
-        ``(east_m_s, north_m_s)``, each shape (M,).
+        Returns:
+            ``(east_m_s, north_m_s)``, each shape (M,).
 
         """
         grid = self.altitude_m
@@ -225,16 +203,13 @@ class WindProfile:
         """
         Wind at one altitude per drop, linearly interpolated.
 
-        Parameters
-        ----------
-        altitude_m
-            Shape (N,): height above ground level [m] of each drop
-            (any length M when the profile has a single row, which is then
-            used for every query). Outside the grid the end values hold.
+        Args:
+            altitude_m: Shape (N,): height above ground level [m] of each drop
+                (any length M when the profile has a single row, which is then
+                used for every query). Outside the grid the end values hold.
 
-        Returns
-        -------
-        Shape (N, 2): wind-to (east, north) [m/s].
+        Returns:
+            Shape (N, 2): wind-to (east, north) [m/s].
 
         """
         h = np.atleast_1d(np.asarray(altitude_m, dtype=np.float64))
@@ -245,19 +220,14 @@ class WindProfile:
         """
         Profile of drop ``i`` alone (N = 1).
 
-        Parameters
-        ----------
-        i
-            Row index (negative indices count from the end).
+        Args:
+            i: Row index (negative indices count from the end).
 
-        Returns
-        -------
-        A one-row profile on the same altitude grid.
+        Returns:
+            A one-row profile on the same altitude grid.
 
-        Raises
-        ------
-        IndexError
-            If ``i`` is out of range.
+        Raises:
+            IndexError: If ``i`` is out of range.
 
         """
         index = range(self.n_drops)[i]
@@ -268,20 +238,15 @@ class WindProfile:
         """
         Concatenate profiles on the same altitude grid into one N-row profile.
 
-        Parameters
-        ----------
-        profiles
-            Non-empty sequence of profiles sharing ``altitude_m``
-            exactly.
+        Args:
+            profiles: Non-empty sequence of profiles sharing ``altitude_m``
+                exactly.
 
-        Returns
-        -------
-        Profile whose rows are the rows of ``profiles`` in order.
+        Returns:
+            Profile whose rows are the rows of ``profiles`` in order.
 
-        Raises
-        ------
-        ValueError
-            If the sequence is empty or the grids differ.
+        Raises:
+            ValueError: If the sequence is empty or the grids differ.
 
         """
         if not profiles:

@@ -60,24 +60,18 @@ def load_sounding(path: str | Path) -> WindProfile:
     """
     Read a sounding file (format in the module docstring).
 
-    Parameters
-    ----------
-    path
-        File to read.
+    Args:
+        path: File to read.
 
-    Returns
-    -------
-    One-row (N = 1) profile.
+    Returns:
+        One-row (N = 1) profile.
 
-    Raises
-    ------
-    SoundingError
-        If a value is non-numeric or non-finite, a line has the
-        wrong number of columns, an altitude does not increase, a speed is
-        negative, a direction is outside [0, 360], columns 4-5 disagree
-        with columns 2-3, or there are fewer than 2 levels.
-    OSError
-        If the file cannot be read.
+    Raises:
+        SoundingError: If a value is non-numeric or non-finite, a line has the
+            wrong number of columns, an altitude does not increase, a speed is
+            negative, a direction is outside [0, 360], columns 4-5 disagree
+            with columns 2-3, or there are fewer than 2 levels.
+        OSError: If the file cannot be read.
 
     """
     path = Path(path)
@@ -161,24 +155,16 @@ def write_sounding(path: str | Path, profile: WindProfile, row: int = 0,
     """
     Write one row of a profile as a sounding file (5-column form).
 
-    Parameters
-    ----------
-    path
-        File to (over)write.
-    profile
-        Profile to write from.
-    row
-        Which row (drop) of the profile.
-    comment
-        Free text for the header; each of its lines becomes a ``#``
-        comment line.
+    Args:
+        path: File to (over)write.
+        profile: Profile to write from.
+        row: Which row (drop) of the profile.
+        comment: Free text for the header; each of its lines becomes a ``#``
+            comment line.
 
-    Raises
-    ------
-    IndexError
-        If ``row`` is out of range.
-    OSError
-        If the file cannot be written.
+    Raises:
+        IndexError: If ``row`` is out of range.
+        OSError: If the file cannot be written.
 
     """
     if not -profile.n_drops <= row < profile.n_drops:
