@@ -36,6 +36,7 @@ from typing import Any, Callable, Protocol, Sequence
 
 from agas_common.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
 from agas_common.health import Health
+from agas_common.units import NS_PER_S
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -54,7 +55,6 @@ from std_msgs.msg import Header
 EXIT_CONFIG_ERROR = 2
 """Exit code of a node that refused to start (bad parameter, malformed file or args)."""
 
-NS_PER_S = 1_000_000_000
 
 STOP_POLL_S = 0.1
 """Longest wait of one spin of :func:`run_node`: how late a stop signal is noticed."""

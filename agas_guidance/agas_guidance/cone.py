@@ -15,7 +15,7 @@ held at the top radius, below the ground at the ground radius.
 
 from __future__ import annotations
 
-from agas_sim_plant.units import FT_TO_M
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 

@@ -33,8 +33,8 @@ import enum
 import math
 from typing import Any
 
+from agas_common.units import FT_TO_M
 from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
-from agas_sim_plant.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 

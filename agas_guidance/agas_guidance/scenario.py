@@ -19,9 +19,9 @@ from dataclasses import asdict, dataclass, field, fields
 import math
 from typing import Any, Mapping
 
+from agas_common.units import whole_steps
 from agas_sim_plant.atmosphere import GROUND_MSL_MAX_M, GROUND_MSL_MIN_M
 from agas_sim_plant.canopy import get_canopy
-from agas_sim_plant.units import whole_steps
 from agas_sim_plant.wind import forecast_from_actual, random_profiles, WindModelParams, WindProfile
 import numpy as np
 

@@ -107,14 +107,12 @@ import functools
 import math
 from typing import Any
 
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import NDArray
 import scipy.linalg
 import scipy.signal
 import scipy.special
-
-FT_TO_M = 0.3048
-"""Metres per international foot."""
 
 # Tolerance used when mapping sample instants to 1 Hz model steps, in model steps.
 _STEP_EPSILON = 1e-9

@@ -19,7 +19,8 @@ from typing import Generic, TypeVar
 
 from agas_common.conventions import QOS_LOCKSTEP, TOPIC_TRUTH
 from agas_common.health import age_s, Health, Level, values_of
-from agas_common.node_support import NodeDiagnostics, NS_PER_S, stamp_to_ns, SubscriberGate
+from agas_common.node_support import NodeDiagnostics, stamp_to_ns, SubscriberGate
+from agas_common.units import NS_PER_S
 from agas_msgs.msg import PlantState
 from rclpy.node import Node
 

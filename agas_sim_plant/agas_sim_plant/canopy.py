@@ -58,7 +58,7 @@ import math
 import os
 from pathlib import Path
 
-from agas_sim_plant.units import FT_TO_M
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 

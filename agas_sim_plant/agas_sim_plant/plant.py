@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from agas_common.units import whole_steps
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -35,7 +36,6 @@ from .atmosphere import air_density_kg_m3
 from .canopy import CanopyParams
 from .dynamics import heading_at_deg, PointMassConstants
 from .stepping import advance_drops
-from .units import whole_steps
 from .wind import WindProfile
 
 __all__ = ['Plant', 'PlantState']

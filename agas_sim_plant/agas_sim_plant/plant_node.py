@@ -51,13 +51,13 @@ from agas_common.node_support import (
     stamp_to_ns,
     SubscriberGate,
 )
+from agas_common.units import whole_steps
 from agas_msgs.msg import PlantState as PlantStateMsg
 from agas_msgs.msg import RiserCommand
 from agas_sim_plant.actuators import ActuatorParams, GAS_BUDGET_INPUTS
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import get_canopy
 from agas_sim_plant.plant import Plant
-from agas_sim_plant.units import whole_steps
 from agas_sim_plant.wind import load_sounding, SoundingError, WindProfile
 from geometry_msgs.msg import Point, Vector3
 import numpy as np

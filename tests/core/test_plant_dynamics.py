@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from agas_common.units import FT_TO_M
 from agas_sim_plant.actuators import ActuatorParams
 from agas_sim_plant.atmosphere import air_density_kg_m3
 from agas_sim_plant.canopy import C9, CanopyParams, G12, get_canopy
@@ -20,7 +21,6 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
-FT_TO_M = 0.3048
 STILL_AIR = WindProfile(np.array([0.0, 5000.0]), np.zeros((1, 2, 2)))
 
 

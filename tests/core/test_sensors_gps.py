@@ -3,8 +3,8 @@
 import math
 from typing import Any
 
+from agas_common.units import FT_TO_M
 from agas_sensors.gps import (
-    FT_TO_M,
     gps_error_sequence_enu_m,
     gps_error_sequences_enu_m,
     GpsSaOffParams,

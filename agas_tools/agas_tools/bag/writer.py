@@ -40,6 +40,7 @@ from pathlib import Path
 import time
 from typing import Any, BinaryIO, Callable
 
+from agas_common.units import NS_PER_S
 from agas_tools import software_version
 from agas_tools.bag.definitions import message_definition, type_description_hash
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, Writer
@@ -80,12 +81,10 @@ DEFAULT_FLUSH_PERIOD_S = 0.5
 """Longest time a received message waits in memory before it reaches the file, s."""
 
 
-_NS_PER_S = 1_000_000_000
-
 
 def _duration_dict(duration: Any) -> dict[str, int]:
     nanoseconds = int(getattr(duration, 'nanoseconds', duration))
-    return {'sec': nanoseconds // _NS_PER_S, 'nsec': nanoseconds % _NS_PER_S}
+    return {'sec': nanoseconds // NS_PER_S, 'nsec': nanoseconds % NS_PER_S}
 
 
 def _policy_name(policy: Any) -> str:

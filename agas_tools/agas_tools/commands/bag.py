@@ -18,7 +18,7 @@ import json
 from pathlib import Path
 from typing import Any, TYPE_CHECKING
 
-from agas_sim_plant.units import NS_PER_S
+from agas_common.units import NS_PER_S
 from agas_tools.commands.common import add_force_option, check_output
 from agas_tools.errors import RunFailure, UsageError
 

@@ -1,4 +1,4 @@
-"""Unit constants the cores share, defined once (agas_sim_plant is the bottom of the cores)."""
+"""Unit constants and the whole-step check, defined once for cores and nodes alike (no rclpy)."""
 
 from __future__ import annotations
 
