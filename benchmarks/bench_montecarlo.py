@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios, simulate_drops
 from agas_guidance.scenario import draw_scenario, drop_seeds
 import numpy as np
 
@@ -26,12 +26,12 @@ def main() -> None:
     plan = plan_scenarios(scenarios)
     t_plan = time.perf_counter() - t0
     t0 = time.perf_counter()
-    result = fly(scenarios, plan=plan)
+    result = simulate_drops(scenarios, plan=plan)
     t_fly = time.perf_counter() - t0
     t_total = t_plan + t_fly
 
     t0 = time.perf_counter()
-    singles = [fly([s]) for s in scenarios[:args.single]]
+    singles = [simulate_drops([s]) for s in scenarios[:args.single]]
     t_single = (time.perf_counter() - t0) / args.single
     same = all(np.array_equal(r.landing_en_m[0], result.landing_en_m[i])
                for i, r in enumerate(singles))

@@ -38,7 +38,11 @@ PACKAGES = ('agas_sim_plant', 'agas_sensors', 'agas_guidance', 'agas_tools')
 STAGES = r"""
 import hashlib, json, statistics, sys, time
 import numpy as np
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios
+try:
+    from agas_guidance.batch import simulate_drops as fly
+except ImportError:  # a revision before the rename
+    from agas_guidance.batch import fly
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.scenario import draw_scenario, drop_seeds
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import sys
 
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios, simulate_drops
 from agas_guidance.data_checks import Fault, FixCheck
 from agas_guidance.scenario import draw_scenario
 from agas_sensors.geodesy import GeoOrigin
@@ -26,7 +26,7 @@ COVARIANCE_DIAGONAL_KNOWN = 2
 def main(n: int) -> int:
     scenarios = [draw_scenario(seed) for seed in range(1, n + 1)]
     plans = plan_scenarios(scenarios)
-    result = fly(scenarios, plan=plans, record_tracks=n)
+    result = simulate_drops(scenarios, plan=plans, record_tracks=n)
     origin = GeoOrigin()
     refused: dict[int, list[tuple[int, str]]] = {}
     for i, scenario in enumerate(scenarios):

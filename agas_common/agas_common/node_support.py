@@ -32,7 +32,7 @@ import signal
 import sys
 import threading
 from types import FrameType, TracebackType
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from agas_common.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
 from agas_common.health import Health
@@ -62,6 +62,24 @@ STOP_POLL_S = 0.1
 
 class ConfigError(ValueError):
     """A parameter or an input file is unusable; the message says which and why."""
+
+
+def refuse_renamed(node: Node, renamed: Mapping[str, str]) -> None:
+    """Refuse a node started with a parameter of an old name (``-p`` or a params file).
+
+    rclpy would ignore an override nobody declares; this names the new parameter instead.
+
+    Args:
+        node: the node, before its parameters are declared.
+        renamed: old parameter name -> new name.
+
+    Raises:
+        ConfigError: naming the old and the new name.
+    """
+    overrides: Mapping[str, Any] = node._parameter_overrides  # rclpy's; no public accessor
+    for old, new in renamed.items():
+        if old in overrides:
+            raise ConfigError(f'parameter {old} was renamed {new}: set {new} instead')
 
 
 def declare(node: Node, name: str, default: Any, description: str, *,

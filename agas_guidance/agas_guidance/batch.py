@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
+from agas_common.units import NS_PER_S, whole_steps
 from agas_guidance.controller import GuidanceController
 from agas_guidance.flight_phase import FlightPhaseParams
 from agas_guidance.guidance_law import GuidanceParams
@@ -35,7 +36,6 @@ from agas_guidance.scenario import DropScenario, ScenarioConfig
 from agas_sensors.emulation import CompassEmulator, GpsEmulator, heading_via_quaternion_deg
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.plant import Plant
-from agas_sim_plant.units import NS_PER_S, whole_steps
 from agas_sim_plant.wind import WindProfile
 import numpy as np
 from numpy.typing import NDArray
@@ -152,7 +152,7 @@ def sensor_sample_counts(scenario: DropScenario, gps_period_ns: int, compass_per
             scenario.n_sensor_samples * control_ns // compass_period_ns + 1)
 
 
-def fly(scenarios: Sequence[DropScenario], controller: str | None = None,
+def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = None,
         guidance: GuidanceParams = GuidanceParams(), origin: GeoOrigin = GeoOrigin(),
         plan: Plan | None = None, record_tracks: int = 0,
         progress: ProgressCallback | None = None,
@@ -160,7 +160,7 @@ def fly(scenarios: Sequence[DropScenario], controller: str | None = None,
         law_params: Mapping[str, Any] | None = None,
         phases: FlightPhaseParams = FlightPhaseParams(), gps_period_s: float | None = None,
         compass_period_s: float | None = None) -> BatchResult:
-    """Fly the scenarios together and return where they landed.
+    """Simulate the scenarios' drops together (closed loop) and return where they landed.
 
     Args:
         scenarios: the drops (all with the same :class:`ScenarioConfig`).

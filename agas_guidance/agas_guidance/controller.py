@@ -102,26 +102,28 @@ class GuidanceController:
         """Apply the flight stack's signal: True GUIDING now, False SAFE; LANDED stays."""
         self.phase_state = apply_arm_signal(self.phase_state, armed)
 
-    def fix_to_enu_m(self, lat_deg: ArrayLike, lon_deg: ArrayLike,
-                     alt_m: ArrayLike) -> NDArray[np.float64]:
+    def fix_to_enu_m(self, latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+                     ellipsoid_height_m: ArrayLike) -> NDArray[np.float64]:
         """Geodetic fix -> (N, 3) east, north (ENU) and height above the target, m.
 
         The third component is the ellipsoidal height difference (fix minus origin), the
         height the plan's altitudes are (``agas_sensors.geodesy.geodetic_to_local_m``),
         not the ENU up coordinate. NaN in, NaN out.
         """
-        lat = np.asarray(lat_deg, dtype=np.float64).reshape(-1)
-        lon = np.asarray(lon_deg, dtype=np.float64).reshape(-1)
-        alt = np.asarray(alt_m, dtype=np.float64).reshape(-1)
+        lat = np.asarray(latitude_deg, dtype=np.float64).reshape(-1)
+        lon = np.asarray(longitude_deg, dtype=np.float64).reshape(-1)
+        alt = np.asarray(ellipsoid_height_m, dtype=np.float64).reshape(-1)
         with np.errstate(invalid='ignore'):
             return self.origin.geodetic_to_local_m(lat, lon, alt).reshape(-1, 3)
 
-    def decide(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike,
+    def decide(self, latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+               ellipsoid_height_m: ArrayLike,
                heading_deg: ArrayLike, valid: ArrayLike | None = None,
                t_s: ArrayLike | None = None,
                ground_velocity_enu_m_s: ArrayLike | None = None) -> GuidanceDecision:
         """One decision from a fix and a heading per drop; updates the held state."""
-        return self.decide_enu(self.fix_to_enu_m(lat_deg, lon_deg, alt_m), heading_deg,
+        return self.decide_enu(self.fix_to_enu_m(latitude_deg, longitude_deg, ellipsoid_height_m),
+                               heading_deg,
                                valid=valid, t_s=t_s,
                                ground_velocity_enu_m_s=ground_velocity_enu_m_s)
 

@@ -97,7 +97,8 @@ How the node uses it (one decision per fix, N = 1)
     # on each heading message:  heading_check.update(heading_deg, stamp_s, now_s)
     # on each plan message:     plan, plan_faults, why = check_plan(plan_dict, target, tol)
     #                           (keep the previous usable plan if the new one is refused)
-    verdict = fix_check.check(status, lat_deg, lon_deg, alt_m, stamp_s, now_s, enu_m)
+    verdict = fix_check.check(status, latitude_deg, longitude_deg, ellipsoid_height_m,
+                              stamp_s, now_s, enu_m)
     heading = heading_check.check(now_s)
     g = gate(verdict, heading, have_plan=plan is not None, plan_faults=plan_faults)
     if g.mode == GuidanceMode.WAITING:   # no usable plan: all risers pressurized
@@ -559,7 +560,7 @@ class FixCheck:
 
     @property
     def reference(self) -> tuple[float, float, float] | None:
-        """Return (lat_deg, lon_deg, alt_m) of the last accepted fix (the jump reference)."""
+        """Return (latitude, longitude, ellipsoidal height) of the last accepted fix."""
         if self._reference is None:
             return None
         return self._reference[:3]
@@ -583,9 +584,9 @@ class FixCheck:
     def check(
         self,
         status: int,
-        lat_deg: float,
-        lon_deg: float,
-        alt_m: float,
+        latitude_deg: float,
+        longitude_deg: float,
+        ellipsoid_height_m: float,
         stamp_s: float,
         now_s: float,
         enu_m: ArrayLike | None = None,
@@ -601,9 +602,9 @@ class FixCheck:
         Args:
             status: ``NavSatFix.status.status`` (-2 UNKNOWN, -1 NO_FIX, 0 FIX, 1 SBAS, 2 GBAS);
                 anything but an integer counts as UNKNOWN.
-            lat_deg: geodetic latitude, degrees north.
-            lon_deg: longitude, degrees east.
-            alt_m: WGS84 ellipsoidal height, m.
+            latitude_deg: geodetic latitude, degrees north.
+            longitude_deg: longitude, degrees east.
+            ellipsoid_height_m: WGS84 ellipsoidal height, m.
             stamp_s: ``header.stamp`` of the fix, s.
             now_s: receive clock (the node's clock, sim time in the SITL), s.
             enu_m: (3,) or (1, 3) the same fix in the plan's ENU frame, m, if the caller
@@ -630,7 +631,8 @@ class FixCheck:
         if status_value < NAVSAT_STATUS_FIX:
             faults |= Fault.NO_FIX
 
-        lat, lon, alt = _finite_float(lat_deg), _finite_float(lon_deg), _finite_float(alt_m)
+        lat, lon, alt = (_finite_float(latitude_deg), _finite_float(longitude_deg),
+                         _finite_float(ellipsoid_height_m))
         enu: FloatArray | None = None
         if enu_m is not None:
             try:

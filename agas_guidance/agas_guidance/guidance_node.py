@@ -14,7 +14,7 @@ Decisions:
   only once the heading stamped ``t`` is also held (whichever arrives first is buffered),
   so every decision uses the sensor samples of one control instant, as the batch engine
   does. The data checks run with the step's stamp as their clock; a decision on bad data
-  pressurizes every riser, exactly as ``agas_guidance.batch.fly`` does.
+  pressurizes every riser, exactly as ``agas_guidance.batch.simulate_drops`` does.
 * ``lockstep: false`` (hardware, see ``agas_tools/HARDWARE.md``): each fix is checked and
   decided on arrival with the latest heading, on the node's clock (wall time unless
   ``use_sim_time``). A decision on bad data makes no new release: the riser command held
@@ -88,12 +88,12 @@ from agas_common.node_support import (
     ConfigError,
     declare,
     NodeDiagnostics,
-    NS_PER_S,
     ns_to_stamp,
     run_node,
     stamp_to_ns,
     SubscriberGate,
 )
+from agas_common.units import NS_PER_S
 from agas_guidance.controller import GuidanceController
 from agas_guidance.data_checks import (
     check_plan_target,
@@ -136,6 +136,7 @@ from agas_guidance.persistence import (
 )
 from agas_guidance.plan_messages import PlanRecord
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
+from agas_sensors.fix_messages import fix_geodetic
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import QuaternionStamped, TwistWithCovarianceStamped
 import numpy as np
@@ -587,7 +588,7 @@ class GuidanceControllerNode(Node):
         if self.config.check_target:
             expected = record.origin.geodetic_to_enu(
                 self.config.expected_target_latitude_deg,
-                self.config.expected_target_longitude_deg, record.origin.alt_m)[:2]
+                self.config.expected_target_longitude_deg, record.origin.ellipsoid_height_m)[:2]
         faults, why = check_plan_target(record.plan, expected,
                                         self._checks.target_tolerance_m)
         if faults != Fault.NONE:
@@ -845,8 +846,8 @@ class GuidanceControllerNode(Node):
     def _check_fix(self, fix: NavSatFix, now_s: float, enu_m: Any) -> FixVerdict:
         guiding = (self._controller is not None
                    and int(self._controller.phase[0]) == FlightPhase.GUIDING)
-        return self._fix_check.check(fix.status.status, fix.latitude, fix.longitude,
-                                     fix.altitude, stamp_to_ns(fix.header.stamp) / NS_PER_S,
+        return self._fix_check.check(fix.status.status, *fix_geodetic(fix),
+                                     stamp_to_ns(fix.header.stamp) / NS_PER_S,
                                      now_s, enu_m, fix.position_covariance,
                                      fix.position_covariance_type, guiding=guiding)
 
@@ -865,7 +866,7 @@ class GuidanceControllerNode(Node):
         """One decision: check the data, decide, save, publish the command and the status."""
         controller = self._controller
         assert controller is not None
-        lat, lon, alt = fix.latitude, fix.longitude, fix.altitude
+        lat, lon, alt = fix_geodetic(fix)
         fix_enu_m = controller.fix_to_enu_m(lat, lon, alt)
         verdict = self._check_fix(fix, now_s, fix_enu_m[0])
         g = gate(verdict, heading, have_plan=True, plan_faults=self._plan_faults)

@@ -1,6 +1,6 @@
 """The model parameters a drop is flown with besides its scenario (one frozen bundle).
 
-:func:`agas_guidance.batch.fly` and the sitl's node parameters build the canopy, the
+:func:`agas_guidance.batch.simulate_drops` and the sitl's node parameters build the canopy, the
 actuators, the GPS models and the compass from one :class:`ModelParams`, so a study
 config (``agas_guidance.study_config``) reaches the batch engine and the node graph alike.
 """

@@ -20,7 +20,10 @@ from builtin_interfaces.msg import Time
 import numpy as np
 import yaml
 
-ORIGIN_FIELDS = ('origin_latitude_deg', 'origin_longitude_deg', 'origin_altitude_m')
+ORIGIN_FIELDS = ('origin_latitude_deg', 'origin_longitude_deg', 'origin_ellipsoid_height_m')
+RENAMED_PLAN_FIELDS = {'time_s': 't_s', 'origin_altitude_m': 'origin_ellipsoid_height_m'}
+"""Old plan-file key -> new: a plan file with the old keys (written before the rename) is
+read as if it had the new ones; a file with both is refused."""
 MAX_PLAN_FILE_BYTES = 32 * 1024 * 1024
 """Largest plan file read, bytes: a plan of MAX_PLAN_POINTS points as JSON is about 20 MB."""
 MAX_PLAN_TEXT_CHARS = 200
@@ -32,6 +35,21 @@ def _origin_number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f'{name} is not a number: {value!r:.40}')
     return float(value)
+
+
+def _renamed_fields(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Return ``data`` with the old keys of :data:`RENAMED_PLAN_FIELDS` under the new ones."""
+    old = [name for name in RENAMED_PLAN_FIELDS if name in data]
+    if not old:
+        return data
+    renamed = dict(data)
+    for name in old:
+        new = RENAMED_PLAN_FIELDS[name]
+        if new in renamed:
+            raise ValueError(f'plan fields {name} and {new} both given ({name} is the old '
+                             f'name of {new})')
+        renamed[new] = renamed.pop(name)
+    return renamed
 
 
 @dataclass(frozen=True)
@@ -50,9 +68,10 @@ class PlanRecord:
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (plan fields of plan_to_dict plus origin, canopy, plan_id)."""
         data: dict[str, Any] = {'plan_id': self.plan_id, 'canopy': self.canopy,
-                                'origin_latitude_deg': float(self.origin.lat_deg),
-                                'origin_longitude_deg': float(self.origin.lon_deg),
-                                'origin_altitude_m': float(self.origin.alt_m)}
+                                'origin_latitude_deg': float(self.origin.latitude_deg),
+                                'origin_longitude_deg': float(self.origin.longitude_deg),
+                                'origin_ellipsoid_height_m':
+                                    float(self.origin.ellipsoid_height_m)}
         data.update(plan_to_dict(self.plan))
         if self.main_activation_altitude_m is not None:
             data['main_activation_altitude_m'] = float(self.main_activation_altitude_m)
@@ -63,9 +82,12 @@ class PlanRecord:
                   ) -> PlanRecord:
         """Inverse of :meth:`to_dict`; the origin fields may be left out if a default is given.
 
+        The old keys of :data:`RENAMED_PLAN_FIELDS` are read as the new ones.
+
         Raises:
             ValueError: naming the field, for a malformed plan or origin.
         """
+        data = _renamed_fields(data)
         plan = plan_from_dict(data)
         present = [name in data for name in ORIGIN_FIELDS]
         if all(present):

@@ -47,7 +47,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 FloatArray = NDArray[np.float64]
 
-PLAN_POINT_FIELDS = ('time_s', 'altitude_m', 'east_m', 'north_m')
+PLAN_POINT_FIELDS = ('t_s', 'altitude_m', 'east_m', 'north_m')
 """Per-point list fields of a plan dictionary (names of ``agas_msgs/PlannedTrajectory``)."""
 
 PLAN_SCALAR_FIELDS = (
@@ -320,7 +320,7 @@ def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
     """
     Export a single-drop plan as plain Python lists and floats.
 
-    The keys are the field names of ``agas_msgs/PlannedTrajectory``: ``time_s``,
+    The keys are the field names of ``agas_msgs/PlannedTrajectory``: ``t_s``,
     ``altitude_m``, ``east_m``, ``north_m`` (lists, one entry per point from release to
     touchdown) and ``target_east_m``, ``target_north_m``, ``carp_east_m``,
     ``carp_north_m``, ``release_altitude_m`` (floats).  Values are float64 and
@@ -334,7 +334,7 @@ def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
         raise ValueError(f'plan_to_dict needs a single-drop plan, got {plan_row.n_drops} drops')
     row = plan_row.row(0)
     return {
-        'time_s': row.t_s[0].tolist(),
+        't_s': row.t_s[0].tolist(),
         'altitude_m': row.altitude_m[0].tolist(),
         'east_m': row.east_m[0].tolist(),
         'north_m': row.north_m[0].tolist(),
@@ -406,14 +406,14 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
             f'plan field release_altitude_m ({scalars["release_altitude_m"]!r}) differs from '
             f'altitude_m[0] ({altitude[0]!r})'
         )
-    if (np.diff(points['time_s']) < 0.0).any():
-        raise ValueError('plan field time_s is decreasing')
+    if (np.diff(points['t_s']) < 0.0).any():
+        raise ValueError('plan field t_s is decreasing')
     low_m, high_m = RELEASE_ALTITUDE_RANGE_M
     if not low_m <= scalars['release_altitude_m'] <= high_m:
         raise ValueError(f'plan field release_altitude_m ({scalars["release_altitude_m"]!r}) '
                          f'is outside [{low_m:g}, {high_m:g}] m')
-    if not (0.0 <= points['time_s'][0] and points['time_s'][-1] <= MAX_PLAN_DURATION_S):
-        raise ValueError(f'plan field time_s is outside [0, {MAX_PLAN_DURATION_S:g}] s')
+    if not (0.0 <= points['t_s'][0] and points['t_s'][-1] <= MAX_PLAN_DURATION_S):
+        raise ValueError(f'plan field t_s is outside [0, {MAX_PLAN_DURATION_S:g}] s')
     for name in ('east_m', 'north_m', 'target_east_m', 'target_north_m', 'carp_east_m',
                  'carp_north_m'):
         values_m = points[name] if name in points else np.array([scalars[name]])
@@ -427,7 +427,7 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
                          f'{miss_m:.1f} m from (target_east_m, target_north_m)')
     return Plan(
         altitude_m=altitude[None, :],
-        t_s=points['time_s'][None, :],
+        t_s=points['t_s'][None, :],
         east_m=points['east_m'][None, :],
         north_m=points['north_m'][None, :],
         release_altitude_m=np.array([scalars['release_altitude_m']]),

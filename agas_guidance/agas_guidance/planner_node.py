@@ -50,9 +50,9 @@ class PlannerNodeConfig:
     release_altitude_m: float = 1200.0
     target_east_m: float = 0.0
     target_north_m: float = 0.0
-    origin_latitude_deg: float = GeoOrigin.lat_deg
-    origin_longitude_deg: float = GeoOrigin.lon_deg
-    origin_altitude_m: float = GeoOrigin.alt_m
+    origin_latitude_deg: float = GeoOrigin.latitude_deg
+    origin_longitude_deg: float = GeoOrigin.longitude_deg
+    origin_ellipsoid_height_m: float = GeoOrigin.ellipsoid_height_m
     dt_s: float = 0.05
     ground_msl_m: float = 150.0
     altitude_step_m: float = 1.0
@@ -83,7 +83,7 @@ class PlannerNodeConfig:
     def origin(self) -> GeoOrigin:
         """Return the ENU origin of the plan; raises ConfigError when out of range."""
         return origin_from_parameters(self.origin_latitude_deg, self.origin_longitude_deg,
-                                      self.origin_altitude_m)
+                                      self.origin_ellipsoid_height_m)
 
 
 def declare_config(node: Node) -> PlannerNodeConfig:
@@ -115,7 +115,7 @@ def declare_config(node: Node) -> PlannerNodeConfig:
                                'target, ENU north of the origin, m', min_value=-1e6,
                                max_value=1e6),
         **declare_origin(node, d.origin_latitude_deg, d.origin_longitude_deg,
-                         d.origin_altitude_m),
+                         d.origin_ellipsoid_height_m),
         dt_s=declare(node, 'dt_s', d.dt_s, "integration step of the planner's plant model, s",
                      min_value=1e-4, max_value=1.0),
         ground_msl_m=declare(node, 'ground_msl_m', d.ground_msl_m,
@@ -152,8 +152,8 @@ def plan_record(cfg: PlannerNodeConfig, warn: Callable[[str], None] | None = Non
         # The default is taken (as is) only when the file holds none of the origin fields.
         if record.origin is default_origin and warn is not None:
             warn(f'plan_file {cfg.plan_file} holds no origin: using the origin '
-                 f'parameters ({default_origin.lat_deg}, {default_origin.lon_deg}, '
-                 f'{default_origin.alt_m} m)')
+                 f'parameters ({default_origin.latitude_deg}, {default_origin.longitude_deg}, '
+                 f'{default_origin.ellipsoid_height_m} m)')
         return PlanRecord(record.plan, record.origin, record.canopy or cfg.canopy,
                           cfg.plan_id or record.plan_id or Path(cfg.plan_file).name)
     try:

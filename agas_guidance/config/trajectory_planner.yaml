@@ -13,7 +13,7 @@
     target_north_m: 0.0          # target, ENU north of the origin, m
     origin_latitude_deg: 33.0    # ENU origin, WGS84 latitude, deg
     origin_longitude_deg: -114.3 # ENU origin longitude, deg east
-    origin_altitude_m: 150.0     # ENU origin ellipsoidal height, m
+    origin_ellipsoid_height_m: 150.0  # ENU origin, WGS84 ellipsoidal height, m (not MSL)
     dt_s: 0.05                   # integration step of the planner's plant model, s
     ground_msl_m: 150.0          # target ground above mean sea level, m
     altitude_step_m: 1.0         # altitude spacing of the plan points, m

@@ -12,10 +12,11 @@ std_msgs/Header header
 string plan_id                 # free-form identifier of the plan (e.g. forecast file and seed)
 string canopy                  # canopy parameter set the plan was flown with ("c9", "g12")
 
-# ENU origin (WGS84). Altitudes in this message are heights above the origin.
-float64 origin_latitude_deg    # geodetic latitude of the ENU origin, degrees, +north
-float64 origin_longitude_deg   # geodetic longitude of the ENU origin, degrees, +east
-float64 origin_altitude_m      # WGS84 ellipsoidal height of the ENU origin, m
+# ENU origin (WGS84). Altitudes (*altitude_m) in this message are heights above the
+# origin; the origin's own height is its ellipsoidal height.
+float64 origin_latitude_deg        # geodetic latitude of the ENU origin, degrees, +north
+float64 origin_longitude_deg       # geodetic longitude of the ENU origin, degrees, +east
+float64 origin_ellipsoid_height_m  # WGS84 ellipsoidal height of the ENU origin, m
 
 float64 target_east_m          # target position, ENU east, m
 float64 target_north_m         # target position, ENU north, m
@@ -23,7 +24,7 @@ float64 carp_east_m            # computed air release point, ENU east, m
 float64 carp_north_m           # computed air release point, ENU north, m
 float64 release_altitude_m     # planned release height above the origin, m
 
-float64[] time_s               # time since release at each point, s
+float64[] t_s                  # time since release at each point, s
 float64[] altitude_m           # height above the origin (ENU up) at each point, m; strictly decreasing
 float64[] east_m               # planned ENU east position at each point, m
 float64[] north_m              # planned ENU north position at each point, m

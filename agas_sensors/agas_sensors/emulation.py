@@ -85,7 +85,7 @@ class GpsEmulator:
 
     def fix_geodetic(self, k: int, truth_enu_m: ArrayLike
                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Fix at sample k as WGS84 (lat_deg, lon_deg, alt_m), each (N,).
+        """Fix at sample k as WGS84 (latitude_deg, longitude_deg, ellipsoid_height_m), each (N,).
 
         The plant's up is the height above the target, so the fix's ellipsoidal height is
         the target's plus it (``agas_sensors.geodesy.local_to_geodetic``).

@@ -10,9 +10,10 @@ Height above the target. The ENU up coordinate of a point is its distance above 
 origin's tangent plane, not its height: the plane leaves the ellipsoid as the distance
 grows (about d^2 / 2R: 0.08 m at 1 km, 2 m at 5 km, 196 m at 50 km). The guidance and
 the plant use the *height above the target*, the ellipsoidal height difference
-``alt_m - origin.alt_m``; :func:`geodetic_to_local_m` gives it with the ENU east and
-north, and :func:`local_to_geodetic` is its inverse (the GPS emulator's conversion, so
-that the sim's flat-earth heights are heights above the target ellipsoidal height).
+``ellipsoid_height_m - origin.ellipsoid_height_m``; :func:`geodetic_to_local_m` gives it
+with the ENU east and north, and :func:`local_to_geodetic` is its inverse (the GPS
+emulator's conversion, so that the sim's flat-earth heights are heights above the target
+ellipsoidal height).
 """
 
 from __future__ import annotations
@@ -24,10 +25,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 import pymap3d
 
-MIN_ORIGIN_ALT_M = -500.0
+MIN_ORIGIN_HEIGHT_M = -500.0
 """Lowest accepted origin ellipsoidal height, metres (Dead Sea shore is ~ -430 m MSL)."""
 
-MAX_ORIGIN_ALT_M = 9000.0
+MAX_ORIGIN_HEIGHT_M = 9000.0
 """Highest accepted origin ellipsoidal height, metres (no drop zone is above this)."""
 
 
@@ -42,106 +43,111 @@ class GeoOrigin:
     range. It is a plausible drop zone, not a surveyed point.
 
     Attributes:
-        lat_deg: geodetic latitude, degrees, in (-90, 90) (the ENU east axis is undefined
-            at the poles).
-        lon_deg: longitude, degrees east, in [-180, 180].
-        alt_m: ellipsoidal (WGS84) height, metres, in [-500, 9000].
+        latitude_deg: geodetic latitude, degrees, in (-90, 90) (the ENU east axis is
+            undefined at the poles).
+        longitude_deg: longitude, degrees east, in [-180, 180].
+        ellipsoid_height_m: ellipsoidal (WGS84) height, metres, in [-500, 9000].
 
     Raises:
         ValueError: if a coordinate is not finite or out of range.
     """
 
-    lat_deg: float = 33.0
-    lon_deg: float = -114.3
-    alt_m: float = 150.0
+    latitude_deg: float = 33.0
+    longitude_deg: float = -114.3
+    ellipsoid_height_m: float = 150.0
 
     def __post_init__(self) -> None:
         """Validate the coordinates (see the class docstring for the ranges)."""
-        for name in ('lat_deg', 'lon_deg', 'alt_m'):
+        for name in ('latitude_deg', 'longitude_deg', 'ellipsoid_height_m'):
             value = getattr(self, name)
             if isinstance(value, bool) \
                     or not isinstance(value, (int, float, np.floating, np.integer)) \
                     or not math.isfinite(value):
                 raise ValueError(f'GeoOrigin.{name} must be a finite number, got {value!r}')
-        if not -90.0 < self.lat_deg < 90.0:
-            raise ValueError(f'GeoOrigin.lat_deg must be in (-90, 90) degrees, '
-                             f'got {self.lat_deg!r}')
-        if not -180.0 <= self.lon_deg <= 180.0:
-            raise ValueError(f'GeoOrigin.lon_deg must be in [-180, 180] degrees east, '
-                             f'got {self.lon_deg!r}')
-        if not MIN_ORIGIN_ALT_M <= self.alt_m <= MAX_ORIGIN_ALT_M:
-            raise ValueError(f'GeoOrigin.alt_m must be in [{MIN_ORIGIN_ALT_M}, '
-                             f'{MAX_ORIGIN_ALT_M}] m (WGS84 ellipsoidal height), '
-                             f'got {self.alt_m!r}')
+        if not -90.0 < self.latitude_deg < 90.0:
+            raise ValueError(f'GeoOrigin.latitude_deg must be in (-90, 90) degrees, '
+                             f'got {self.latitude_deg!r}')
+        if not -180.0 <= self.longitude_deg <= 180.0:
+            raise ValueError(f'GeoOrigin.longitude_deg must be in [-180, 180] degrees east, '
+                             f'got {self.longitude_deg!r}')
+        if not MIN_ORIGIN_HEIGHT_M <= self.ellipsoid_height_m <= MAX_ORIGIN_HEIGHT_M:
+            raise ValueError(f'GeoOrigin.ellipsoid_height_m must be in [{MIN_ORIGIN_HEIGHT_M}, '
+                             f'{MAX_ORIGIN_HEIGHT_M}] m (WGS84 ellipsoidal height), '
+                             f'got {self.ellipsoid_height_m!r}')
 
     def enu_to_geodetic(self, pos_enu_m: ArrayLike
                         ) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                    NDArray[np.float64]]:
         """``enu_to_geodetic`` about this origin."""
-        return enu_to_geodetic(pos_enu_m, self.lat_deg, self.lon_deg, self.alt_m)
+        return enu_to_geodetic(pos_enu_m, self.latitude_deg, self.longitude_deg,
+                               self.ellipsoid_height_m)
 
-    def geodetic_to_enu(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike
-                        ) -> NDArray[np.float64]:
+    def geodetic_to_enu(self, latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+                        ellipsoid_height_m: ArrayLike) -> NDArray[np.float64]:
         """``geodetic_to_enu`` about this origin."""
-        return geodetic_to_enu(lat_deg, lon_deg, alt_m, self.lat_deg, self.lon_deg,
-                               self.alt_m)
+        return geodetic_to_enu(latitude_deg, longitude_deg, ellipsoid_height_m,
+                               self.latitude_deg, self.longitude_deg, self.ellipsoid_height_m)
 
-    def geodetic_to_local_m(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike
-                            ) -> NDArray[np.float64]:
+    def geodetic_to_local_m(self, latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+                            ellipsoid_height_m: ArrayLike) -> NDArray[np.float64]:
         """``geodetic_to_local_m`` about this origin."""
-        return geodetic_to_local_m(lat_deg, lon_deg, alt_m, self.lat_deg, self.lon_deg,
-                                   self.alt_m)
+        return geodetic_to_local_m(latitude_deg, longitude_deg, ellipsoid_height_m,
+                                   self.latitude_deg, self.longitude_deg,
+                                   self.ellipsoid_height_m)
 
     def local_to_geodetic(self, pos_local_m: ArrayLike
                           ) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                      NDArray[np.float64]]:
         """``local_to_geodetic`` about this origin."""
-        return local_to_geodetic(pos_local_m, self.lat_deg, self.lon_deg, self.alt_m)
+        return local_to_geodetic(pos_local_m, self.latitude_deg, self.longitude_deg,
+                                 self.ellipsoid_height_m)
 
 
-def enu_to_geodetic(pos_enu_m: ArrayLike, origin_lat_deg: float, origin_lon_deg: float,
-                    origin_alt_m: float
+def enu_to_geodetic(pos_enu_m: ArrayLike, origin_latitude_deg: float,
+                    origin_longitude_deg: float, origin_ellipsoid_height_m: float
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Local ENU positions to WGS84 geodetic coordinates.
 
     Args:
         pos_enu_m: (..., 3) positions east, north, up of the origin, metres.
-        origin_lat_deg: origin geodetic latitude, degrees.
-        origin_lon_deg: origin longitude, degrees east.
-        origin_alt_m: origin ellipsoidal height, metres.
+        origin_latitude_deg: origin geodetic latitude, degrees.
+        origin_longitude_deg: origin longitude, degrees east.
+        origin_ellipsoid_height_m: origin ellipsoidal height, metres.
 
     Returns:
-        ``(lat_deg, lon_deg, alt_m)``, each of shape ``pos_enu_m.shape[:-1]``: geodetic
-        latitude (deg), longitude (deg east), ellipsoidal height (m).
+        ``(latitude_deg, longitude_deg, ellipsoid_height_m)``, each of shape
+        ``pos_enu_m.shape[:-1]``: geodetic latitude (deg), longitude (deg east),
+        ellipsoidal height (m).
 
     Raises:
         ValueError: if the origin is invalid or the last axis is not of length 3.
     """
-    origin = GeoOrigin(origin_lat_deg, origin_lon_deg, origin_alt_m)
+    origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
     pos = np.asarray(pos_enu_m, dtype=np.float64)
     if pos.ndim == 0 or pos.shape[-1] != 3:
         raise ValueError(f'pos_enu_m must have shape (..., 3), got {pos.shape}')
-    lat_deg, lon_deg, alt_m = pymap3d.enu2geodetic(pos[..., 0], pos[..., 1], pos[..., 2],
-                                                   origin.lat_deg, origin.lon_deg,
-                                                   origin.alt_m, deg=True)
+    lat, lon, height = pymap3d.enu2geodetic(pos[..., 0], pos[..., 1], pos[..., 2],
+                                            origin.latitude_deg, origin.longitude_deg,
+                                            origin.ellipsoid_height_m, deg=True)
     shape = pos.shape[:-1]
-    return (np.asarray(lat_deg, dtype=np.float64).reshape(shape),
-            np.asarray(lon_deg, dtype=np.float64).reshape(shape),
-            np.asarray(alt_m, dtype=np.float64).reshape(shape))
+    return (np.asarray(lat, dtype=np.float64).reshape(shape),
+            np.asarray(lon, dtype=np.float64).reshape(shape),
+            np.asarray(height, dtype=np.float64).reshape(shape))
 
 
-def geodetic_to_enu(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike,
-                    origin_lat_deg: float, origin_lon_deg: float, origin_alt_m: float
+def geodetic_to_enu(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+                    ellipsoid_height_m: ArrayLike, origin_latitude_deg: float,
+                    origin_longitude_deg: float, origin_ellipsoid_height_m: float
                     ) -> NDArray[np.float64]:
     """WGS84 geodetic coordinates to local ENU positions.
 
     Args:
-        lat_deg: geodetic latitude, degrees (any shape; the three inputs broadcast).
-        lon_deg: longitude, degrees east.
-        alt_m: ellipsoidal height, metres.
-        origin_lat_deg: origin geodetic latitude, degrees.
-        origin_lon_deg: origin longitude, degrees east.
-        origin_alt_m: origin ellipsoidal height, metres.
+        latitude_deg: geodetic latitude, degrees (any shape; the three inputs broadcast).
+        longitude_deg: longitude, degrees east.
+        ellipsoid_height_m: ellipsoidal height, metres.
+        origin_latitude_deg: origin geodetic latitude, degrees.
+        origin_longitude_deg: origin longitude, degrees east.
+        origin_ellipsoid_height_m: origin ellipsoidal height, metres.
 
     Returns:
         (..., 3) positions east, north, up of the origin, metres.
@@ -149,12 +155,13 @@ def geodetic_to_enu(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike,
     Raises:
         ValueError: if the origin is invalid.
     """
-    origin = GeoOrigin(origin_lat_deg, origin_lon_deg, origin_alt_m)
-    lat, lon, alt = np.broadcast_arrays(np.asarray(lat_deg, dtype=np.float64),
-                                        np.asarray(lon_deg, dtype=np.float64),
-                                        np.asarray(alt_m, dtype=np.float64))
-    east_m, north_m, up_m = pymap3d.geodetic2enu(lat, lon, alt, origin.lat_deg,
-                                                 origin.lon_deg, origin.alt_m, deg=True)
+    origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
+    lat, lon, alt = np.broadcast_arrays(np.asarray(latitude_deg, dtype=np.float64),
+                                        np.asarray(longitude_deg, dtype=np.float64),
+                                        np.asarray(ellipsoid_height_m, dtype=np.float64))
+    east_m, north_m, up_m = pymap3d.geodetic2enu(lat, lon, alt, origin.latitude_deg,
+                                                 origin.longitude_deg,
+                                                 origin.ellipsoid_height_m, deg=True)
     return np.stack([np.asarray(east_m, dtype=np.float64).reshape(lat.shape),
                      np.asarray(north_m, dtype=np.float64).reshape(lat.shape),
                      np.asarray(up_m, dtype=np.float64).reshape(lat.shape)], axis=-1)
@@ -164,22 +171,24 @@ LOCAL_TO_GEODETIC_TOLERANCE_M = 1e-9
 """Height residual at which :func:`local_to_geodetic` stops iterating, metres."""
 
 
-def geodetic_to_local_m(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike,
-                        origin_lat_deg: float, origin_lon_deg: float, origin_alt_m: float
+def geodetic_to_local_m(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
+                        ellipsoid_height_m: ArrayLike, origin_latitude_deg: float,
+                        origin_longitude_deg: float, origin_ellipsoid_height_m: float
                         ) -> NDArray[np.float64]:
     """WGS84 geodetic coordinates to ENU east, north and the height above the origin.
 
     East and north are the ENU coordinates of :func:`geodetic_to_enu`; the third component
-    is the ellipsoidal height difference ``alt_m - origin_alt_m`` (the height above the
-    target), not the ENU up coordinate, which also holds the earth's curvature.
+    is the ellipsoidal height difference ``ellipsoid_height_m - origin_ellipsoid_height_m``
+    (the height above the target), not the ENU up coordinate, which also holds the earth's
+    curvature.
 
     Args:
-        lat_deg: geodetic latitude, degrees (any shape; the three inputs broadcast).
-        lon_deg: longitude, degrees east.
-        alt_m: ellipsoidal height, metres.
-        origin_lat_deg: origin geodetic latitude, degrees.
-        origin_lon_deg: origin longitude, degrees east.
-        origin_alt_m: origin ellipsoidal height, metres.
+        latitude_deg: geodetic latitude, degrees (any shape; the three inputs broadcast).
+        longitude_deg: longitude, degrees east.
+        ellipsoid_height_m: ellipsoidal height, metres.
+        origin_latitude_deg: origin geodetic latitude, degrees.
+        origin_longitude_deg: origin longitude, degrees east.
+        origin_ellipsoid_height_m: origin ellipsoidal height, metres.
 
     Returns:
         (..., 3) east m, north m (ENU), height above the origin m.
@@ -187,15 +196,15 @@ def geodetic_to_local_m(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike
     Raises:
         ValueError: if the origin is invalid.
     """
-    local = geodetic_to_enu(lat_deg, lon_deg, alt_m, origin_lat_deg, origin_lon_deg,
-                            origin_alt_m)
-    height = np.asarray(alt_m, dtype=np.float64) - float(origin_alt_m)
+    local = geodetic_to_enu(latitude_deg, longitude_deg, ellipsoid_height_m,
+                            origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
+    height = np.asarray(ellipsoid_height_m, dtype=np.float64) - float(origin_ellipsoid_height_m)
     local[..., 2] = np.broadcast_to(height, local.shape[:-1])
     return local
 
 
-def local_to_geodetic(pos_local_m: ArrayLike, origin_lat_deg: float, origin_lon_deg: float,
-                      origin_alt_m: float
+def local_to_geodetic(pos_local_m: ArrayLike, origin_latitude_deg: float,
+                      origin_longitude_deg: float, origin_ellipsoid_height_m: float
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """ENU east, north and height above the origin to WGS84: inverse of geodetic_to_local_m.
 
@@ -203,16 +212,17 @@ def local_to_geodetic(pos_local_m: ArrayLike, origin_lat_deg: float, origin_lon_
     it leaves the ENU east and north unchanged, so the ENU up coordinate ``u`` is iterated
     (``u += wanted height - height reached``, a contraction by about ``1 - cos(d / R)``:
     three rounds reach 1e-9 m at 50 km) until the ellipsoidal height is
-    ``origin_alt_m + height`` within :data:`LOCAL_TO_GEODETIC_TOLERANCE_M`.
+    ``origin_ellipsoid_height_m + height`` within :data:`LOCAL_TO_GEODETIC_TOLERANCE_M`.
 
     Args:
         pos_local_m: (..., 3) east m, north m (ENU), height above the origin m.
-        origin_lat_deg: origin geodetic latitude, degrees.
-        origin_lon_deg: origin longitude, degrees east.
-        origin_alt_m: origin ellipsoidal height, metres.
+        origin_latitude_deg: origin geodetic latitude, degrees.
+        origin_longitude_deg: origin longitude, degrees east.
+        origin_ellipsoid_height_m: origin ellipsoidal height, metres.
 
     Returns:
-        ``(lat_deg, lon_deg, alt_m)``, each of shape ``pos_local_m.shape[:-1]``.
+        ``(latitude_deg, longitude_deg, ellipsoid_height_m)``, each of shape
+        ``pos_local_m.shape[:-1]``.
 
     Raises:
         ValueError: if the origin is invalid or the last axis is not of length 3.
@@ -220,11 +230,12 @@ def local_to_geodetic(pos_local_m: ArrayLike, origin_lat_deg: float, origin_lon_
     pos = np.array(pos_local_m, dtype=np.float64)
     if pos.ndim == 0 or pos.shape[-1] != 3:
         raise ValueError(f'pos_local_m must have shape (..., 3), got {pos.shape}')
-    wanted_alt_m = pos[..., 2] + float(origin_alt_m)
+    wanted_height_m = pos[..., 2] + float(origin_ellipsoid_height_m)
     enu = pos.copy()
     for _ in range(8):
-        lat, lon, alt = enu_to_geodetic(enu, origin_lat_deg, origin_lon_deg, origin_alt_m)
-        residual_m = wanted_alt_m - alt
+        lat, lon, alt = enu_to_geodetic(enu, origin_latitude_deg, origin_longitude_deg,
+                                        origin_ellipsoid_height_m)
+        residual_m = wanted_height_m - alt
         finite = np.abs(residual_m[np.isfinite(residual_m)])
         if finite.size == 0 or finite.max() <= LOCAL_TO_GEODETIC_TOLERANCE_M:
             break

@@ -18,12 +18,14 @@ period (``agas sitl --gps-period``) and the guidance decides once per its own
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 from agas_common.conventions import TOPIC_FIX
 from agas_common.dataclass_params import declare_dataclass
 from agas_common.node_support import ConfigError, declare, run_node
 from agas_msgs.msg import PlantState
 from agas_sensors.emulation import GpsEmulator
+from agas_sensors.fix_messages import set_fix_geodetic
 from agas_sensors.geodesy import GeoOrigin
 from agas_sensors.gps import GpsSaOffParams, GpsSaOnParams
 from agas_sensors.lockstep_sensor import LockstepSensorNode
@@ -45,9 +47,9 @@ class GpsNodeConfig:
     n_samples: int = 2000
     sample_period_s: float = 1.0
     control_period_s: float = 1.0
-    origin_latitude_deg: float = GeoOrigin.lat_deg
-    origin_longitude_deg: float = GeoOrigin.lon_deg
-    origin_altitude_m: float = GeoOrigin.alt_m
+    origin_latitude_deg: float = GeoOrigin.latitude_deg
+    origin_longitude_deg: float = GeoOrigin.longitude_deg
+    origin_ellipsoid_height_m: float = GeoOrigin.ellipsoid_height_m
     wait_for_subscribers: int = 0
 
     def __post_init__(self) -> None:
@@ -70,7 +72,7 @@ class GpsNodeConfig:
     def origin(self) -> GeoOrigin:
         """Return the ENU origin; raises ConfigError when out of range."""
         return origin_from_parameters(self.origin_latitude_deg, self.origin_longitude_deg,
-                                      self.origin_altitude_m)
+                                      self.origin_ellipsoid_height_m)
 
 
 def declare_config(node: Node) -> GpsNodeConfig:
@@ -91,7 +93,7 @@ def declare_config(node: Node) -> GpsNodeConfig:
                                  "the plant's control period, s", min_value=1e-3,
                                  max_value=60.0),
         **declare_origin(node, d.origin_latitude_deg, d.origin_longitude_deg,
-                         d.origin_altitude_m),
+                         d.origin_ellipsoid_height_m),
         wait_for_subscribers=declare(node, 'wait_for_subscribers', d.wait_for_subscribers,
                                      'ignore truth until this many subscriptions have '
                                      'matched the fix topic (0 = at once)',
@@ -131,12 +133,12 @@ class GpsEmulatorNode(LockstepSensorNode[NavSatFix]):
                                     'samples: publishing NO_FIX (raise n_samples)',
                                     throttle_duration_sec=10.0)
             msg.status.status = NavSatStatus.STATUS_NO_FIX
-            msg.latitude = msg.longitude = msg.altitude = float('nan')
+            set_fix_geodetic(msg, math.nan, math.nan, math.nan)
             msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
             return msg
         lat, lon, alt = self._gps.fix_geodetic(k, position)
         msg.status.status = NavSatStatus.STATUS_FIX
-        msg.latitude, msg.longitude, msg.altitude = float(lat[0]), float(lon[0]), float(alt[0])
+        set_fix_geodetic(msg, lat[0], lon[0], alt[0])
         msg.position_covariance = self._covariance
         msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
         return msg

@@ -9,7 +9,7 @@
     control_period_s: 1.0        # the plant's control period, s
     origin_latitude_deg: 33.0    # ENU origin (the target), WGS84 latitude, deg
     origin_longitude_deg: -114.3 # ENU origin longitude, deg east
-    origin_altitude_m: 150.0     # ENU origin ellipsoidal height, m
+    origin_ellipsoid_height_m: 150.0  # ENU origin, WGS84 ellipsoidal height, m (not MSL)
     wait_for_subscribers: 0      # ignore truth until this many fix subscriptions matched
     # Model parameters, one per field of the core's dataclass (`agas config show` gives
     # each one's unit and source; `agas sitl --config FILE` sets them from a study config).

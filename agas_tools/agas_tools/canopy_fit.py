@@ -108,20 +108,20 @@ def windowed_descent_rate_m_s(t_s: ArrayLike, height_m: ArrayLike,
     return -slope
 
 
-def fit_descent(t_s: ArrayLike, alt_m: ArrayLike, params: FitParams = FitParams()
+def fit_descent(t_s: ArrayLike, ellipsoid_height_m: ArrayLike, params: FitParams = FitParams()
                 ) -> DescentFit:
     """Fit the steady main-canopy descent of a flight (see the module docstring).
 
     Args:
         t_s: (K,) fix times, s, increasing.
-        alt_m: (K,) fix ellipsoidal heights, m.
+        ellipsoid_height_m: (K,) fix ellipsoidal heights, m.
         params: the fit's parameters.
 
     Raises:
         FitError: too few fixes, no descent, or no steady part of ``min_duration_s``.
     """
     t = np.asarray(t_s, dtype=np.float64)
-    alt = np.asarray(alt_m, dtype=np.float64)
+    alt = np.asarray(ellipsoid_height_m, dtype=np.float64)
     keep = np.isfinite(t) & np.isfinite(alt)
     t, alt = t[keep], alt[keep]
     order = np.argsort(t, kind='stable')

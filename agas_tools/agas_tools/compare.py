@@ -16,7 +16,7 @@ from pathlib import Path
 import time
 from typing import Any, Callable, Mapping, Sequence
 
-from agas_guidance.batch import BatchResult, fly
+from agas_guidance.batch import BatchResult, simulate_drops
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.scenario import draw_scenario, drop_seeds, DropScenario, ScenarioConfig
 import numpy as np
@@ -142,8 +142,9 @@ def run_comparison(laws: Sequence[str], runs: int, master_seed: int,
         stage = None if progress is None else (
             lambda done, total, law=law: progress(law, done, total))
         if engine is None:
-            results[law] = fly(scenarios, law=law, law_params=(law_params or {}).get(law),
-                               guidance=guidance, progress=stage)
+            results[law] = simulate_drops(scenarios, law=law,
+                                          law_params=(law_params or {}).get(law),
+                                          guidance=guidance, progress=stage)
         else:
             results[law] = _fly_on(engine, law, dict((law_params or {}).get(law) or {}),
                                    runs, master_seed, config, guidance, chunk_drops, stage)

@@ -192,7 +192,7 @@ def build_profile(args: argparse.Namespace) -> FlyProfile:
         lat, lon = args.target
         if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
             raise UsageError(f'--target {lat} {lon} is not a latitude and longitude in degrees')
-        east_m, north_m, _ = origin.geodetic_to_enu(lat, lon, origin.alt_m)
+        east_m, north_m, _ = origin.geodetic_to_enu(lat, lon, origin.ellipsoid_height_m)
         distance_m = math.hypot(east_m - target_en_m[0], north_m - target_en_m[1])
         if not distance_m <= tolerance_m:
             raise UsageError(f'--plan {args.plan} is for the target ({plan_lat:.6f}, '

@@ -1,6 +1,6 @@
 """Monte Carlo accuracy studies: many drops, their statistics, files and plots.
 
-The flying is :func:`agas_guidance.batch.fly` (vectorized, all drops together); this
+The flying is :func:`agas_guidance.batch.simulate_drops` (vectorized, all drops together); this
 module adds what a study needs around it: seeds, the uncontrolled baseline, the summary
 (CEP = median radial miss, as the paper defines it), one CSV row per drop, and plots.
 """
@@ -14,7 +14,7 @@ from pathlib import Path
 import time
 from typing import Any, Callable, Mapping
 
-from agas_guidance.batch import BatchResult, fly, plan_scenarios
+from agas_guidance.batch import BatchResult, plan_scenarios, simulate_drops
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import draw_scenario, drop_seeds, DropScenario, ScenarioConfig
@@ -106,12 +106,12 @@ def run_study(runs: int, master_seed: int, controller: str = 'paper',
 
     controlled = None
     if controller != 'none':
-        controlled = fly(scenarios, law=controller, law_params=law_params, guidance=guidance,
-                         plan=plan, record_tracks=record_tracks,
-                         progress=stage('controlled'), models=models)
-    uncontrolled = fly(scenarios, controller='none', guidance=guidance, plan=plan,
-                       record_tracks=record_tracks, progress=stage('uncontrolled'),
-                       models=models)
+        controlled = simulate_drops(scenarios, law=controller, law_params=law_params,
+                                    guidance=guidance, plan=plan, record_tracks=record_tracks,
+                                    progress=stage('controlled'), models=models)
+    uncontrolled = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plan,
+                                  record_tracks=record_tracks, progress=stage('uncontrolled'),
+                                  models=models)
     return StudyResult(master_seed, scenarios, controlled, uncontrolled,
                        time.perf_counter() - t0, effective.to_dict())
 

@@ -185,7 +185,7 @@ def plot_altitude(drop: DropData) -> Figure:
     fig, (ax,) = _figure()
     base = time_base(drop)
     if drop.plan is not None:
-        ax.plot(drop.plan.time_s, drop.plan.altitude_m, '--', color='tab:gray', label='plan',
+        ax.plot(drop.plan.t_s, drop.plan.altitude_m, '--', color='tab:gray', label='plan',
                 zorder=3)
     if len(drop.fixes) and drop.fix_origin:
         valid = drop.fixes.valid

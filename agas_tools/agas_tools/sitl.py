@@ -5,7 +5,7 @@
 1. :func:`draw_scenario` ``(S)`` and a run directory: the actual and forecast soundings
    (:func:`~agas_sim_plant.wind.write_sounding`, bit-exact), the drop's factors
    (``scenario.json``) and one ``--params-file`` YAML per node, every value derived from
-   the scenario the way :func:`agas_guidance.batch.fly` uses it.
+   the scenario the way :func:`agas_guidance.batch.simulate_drops` uses it.
 2. An isolated ROS domain (:func:`~agas_tools.processes.acquire_domain_id`, localhost
    discovery). The supervisor itself is an rclpy node (``/agas/sitl_supervisor``)
    listening to the plan, truth, fix, heading, command and status.
@@ -220,7 +220,7 @@ def node_parameters(scenario: DropScenario, files: Mapping[str, Path],
                     law_params: Mapping[str, Any] | None = None,
                     gps_period_s: float | None = None, compass_period_s: float | None = None
                     ) -> dict[str, dict[str, Any]]:
-    """Parameters of every node except the plant's release point, as batch.fly flies it.
+    """Parameters of every node except the plant's release point, as batch.simulate_drops flies it.
 
     Args:
         scenario: the drop.
@@ -232,7 +232,7 @@ def node_parameters(scenario: DropScenario, files: Mapping[str, Path],
             ``compass.*`` parameters.
         law: the guidance law by name.
         law_params: its parameter values.
-        gps_period_s: GPS period (default: the control period), as ``batch.fly`` takes
+        gps_period_s: GPS period (default: the control period), as ``batch.simulate_drops`` takes
             it: the plant's lockstep step is the GPS period, the guidance still decides
             once per control period.
         compass_period_s: compass period (default: the control period).
@@ -245,9 +245,9 @@ def node_parameters(scenario: DropScenario, files: Mapping[str, Path],
     canopy = {'canopy_model': to_mapping(models.canopy_for(config.canopy), ('name',))}
     step_s, step_ns, compass_ns = sensor_periods(config, gps_period_s, compass_period_s)
     gps_samples, compass_samples = sensor_sample_counts(scenario, step_ns, compass_ns)
-    origin_params = {'origin_latitude_deg': float(origin.lat_deg),
-                     'origin_longitude_deg': float(origin.lon_deg),
-                     'origin_altitude_m': float(origin.alt_m)}
+    origin_params = {'origin_latitude_deg': float(origin.latitude_deg),
+                     'origin_longitude_deg': float(origin.longitude_deg),
+                     'origin_ellipsoid_height_m': float(origin.ellipsoid_height_m)}
     return {
         PLANNER.name: {
             'forecast_wind_file': str(files['forecast_wind']),
@@ -595,7 +595,7 @@ class SitlSupervisor:
         carp = (node.plan.carp_east_m, node.plan.carp_north_m)
         target = (node.plan.target_east_m, node.plan.target_north_m)
         self.say(f'plan received: CARP ({carp[0]:.1f}, {carp[1]:.1f}) m, descent '
-                 f'{node.plan.time_s[-1]:.0f} s planned')
+                 f'{node.plan.t_s[-1]:.0f} s planned')
         plant_params = write_plant_params(run, carp, opts.rate)
         cmd = PLANT.command(plant_params, f'wait_for_subscribers:={barrier[PLANT.name]}',
                             *([f'step_ack_topic:={RECORDER_ACK_TOPIC}']

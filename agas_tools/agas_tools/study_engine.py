@@ -110,7 +110,7 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
 
     ``progress(stage, done, total)`` is told the drops of this chunk done per stage.
     """
-    from agas_guidance.batch import fly, plan_scenarios
+    from agas_guidance.batch import plan_scenarios, simulate_drops
     from agas_guidance.scenario import draw_scenario
 
     n = stop - start
@@ -126,17 +126,17 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
     controlled = None
     if spec.law != 'none':
         t0 = time.perf_counter()
-        controlled = fly(scenarios, law=spec.law, law_params=spec.law_params,
-                         guidance=spec.guidance, plan=plan, record_tracks=tracks,
-                         models=spec.models)
+        controlled = simulate_drops(scenarios, law=spec.law, law_params=spec.law_params,
+                                    guidance=spec.guidance, plan=plan, record_tracks=tracks,
+                                    models=spec.models)
         times['controlled'] = time.perf_counter() - t0
         if progress is not None:
             progress('controlled', n, n)
     uncontrolled = None
     if spec.baseline or controlled is None:
         t0 = time.perf_counter()
-        uncontrolled = fly(scenarios, controller='none', guidance=spec.guidance, plan=plan,
-                           record_tracks=tracks, models=spec.models)
+        uncontrolled = simulate_drops(scenarios, controller='none', guidance=spec.guidance,
+                                      plan=plan, record_tracks=tracks, models=spec.models)
         times['uncontrolled'] = time.perf_counter() - t0
         if progress is not None:
             progress('uncontrolled', n, n)

@@ -52,6 +52,7 @@ from agas_common.conventions import (
 from agas_common.node_support import declare, run_node, stamp_to_ns
 from agas_guidance.guidance_law import GuidanceParams
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState
+from agas_sensors.fix_messages import fix_geodetic
 from agas_sensors.geodesy import GeoOrigin
 from agas_tools.visualization import drop_markers, MarkerSpec, plan_path_enu_m
 from builtin_interfaces.msg import Time
@@ -149,7 +150,7 @@ class VisualizationNode(Node):
     def _on_plan(self, msg: PlannedTrajectory) -> None:
         try:
             origin = GeoOrigin(msg.origin_latitude_deg, msg.origin_longitude_deg,
-                               msg.origin_altitude_m)
+                               msg.origin_ellipsoid_height_m)
             points = plan_path_enu_m(msg.east_m, msg.north_m, msg.altitude_m)
         except ValueError as error:
             self.get_logger().warning(f'plan not shown: {error}')
@@ -166,7 +167,7 @@ class VisualizationNode(Node):
         if self._origin is None or msg.status.status < NavSatStatus.STATUS_FIX \
                 or stamp_ns <= self._last_fix_ns:
             return  # no frame yet, no fix, or a fix already shown (a re-sent step)
-        enu = self._origin.geodetic_to_enu(msg.latitude, msg.longitude, msg.altitude)
+        enu = self._origin.geodetic_to_enu(*fix_geodetic(msg))
         east, north, up = (float(v) for v in enu[:3])
         if not all(math.isfinite(v) for v in (east, north, up)):
             return

@@ -70,7 +70,7 @@ def test_canopy_fit_finds_the_main_canopys_sea_level_rate(
     assert result['p05_m_s'] < result['sea_level_rate_m_s'] < result['p95_m_s']
     t_s = (log.stamp_ns - log.stamp_ns[0]) / 1e9
     assert t_s[log.main_index] < result['start_s'] < result['end_s'] < t_s[log.touchdown_index]
-    assert result['top_m'] - ORIGIN.alt_m < 280.0
+    assert result['top_m'] - ORIGIN.ellipsoid_height_m < 280.0
 
 
 def test_canopy_fit_writes_a_canopy_file_that_flies_the_fitted_rate(

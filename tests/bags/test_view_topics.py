@@ -63,7 +63,7 @@ def test_plan_path_is_the_plan_in_the_map_frame(streams):
 def test_position_and_track_are_the_fixes_in_the_plan_frame(streams):
     (plan,) = streams[qualified(TOPIC_PLAN)]
     origin = GeoOrigin(plan.origin_latitude_deg, plan.origin_longitude_deg,
-                       plan.origin_altitude_m)
+                       plan.origin_ellipsoid_height_m)
     fixes = {stamp_of(f): f for f in streams[qualified('gps/fix')]}
     positions = streams[qualified(TOPIC_VIS_POSITION)]
     assert len(positions) == len(fixes)

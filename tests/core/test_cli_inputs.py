@@ -234,7 +234,7 @@ def test_any_sounding_is_loaded_or_refused_with_a_sounding_error(tmp_path: Path,
 
 
 @FUZZ
-@given(field=st.sampled_from(['time_s', 'altitude_m', 'east_m', 'north_m', 'target_east_m',
+@given(field=st.sampled_from(['t_s', 'altitude_m', 'east_m', 'north_m', 'target_east_m',
                               'carp_north_m', 'release_altitude_m', 'origin_latitude_deg',
                               'canopy', 'plan_id', 'main_activation_altitude_m']),
        value=json_values, index=st.integers(0, 400))
@@ -254,6 +254,26 @@ def test_any_changed_plan_file_is_read_or_refused_with_a_value_error(
         assert str(error).startswith(str(path)) and '\n' not in str(error)
     else:
         assert record.plan.n_drops == 1
+
+
+def test_a_plan_file_with_the_old_key_names_is_read_as_the_new_ones(
+        tmp_path: Path, plan_data: dict) -> None:
+    """Plan files written before the renames (time_s, origin_altitude_m) still fly the same plan.
+
+    With both the old and the new name of one key the file is refused, naming both.
+    """
+    new = tmp_path / 'new.json'
+    new.write_text(json.dumps(plan_data))
+    old_data = {('time_s' if k == 't_s' else 'origin_altitude_m'
+                 if k == 'origin_ellipsoid_height_m' else k): v for k, v in plan_data.items()}
+    assert 'time_s' in old_data and 'origin_altitude_m' in old_data and 't_s' not in old_data
+    old = tmp_path / 'old.json'
+    old.write_text(json.dumps(old_data))
+    assert read_plan_file(old).to_dict() == read_plan_file(new).to_dict()
+    both = tmp_path / 'both.json'
+    both.write_text(json.dumps({**plan_data, 'time_s': plan_data['t_s']}))
+    with pytest.raises(ValueError, match='time_s and t_s both given'):
+        read_plan_file(both)
 
 
 plan_numbers = st.one_of(st.floats(), st.sampled_from(['nan', 'inf', '-1e400', '1e400', 'x']))

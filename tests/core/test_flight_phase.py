@@ -14,7 +14,7 @@ from pathlib import Path
 import re
 from typing import Any
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.controller import GuidanceController
 from agas_guidance.flight_phase import FlightPhase, FlightPhaseParams
 from agas_guidance.guidance_law import GuidanceMode, GuidanceParams
@@ -54,7 +54,8 @@ def fly_log(flight: SyntheticFlight, phases: FlightPhaseParams = FlightPhasePara
     for k in range(flight.stamp_s.shape[0]):
         if arm_at and k in arm_at:
             control.arm([arm_at[k]])
-        d = control.decide([flight.lat_deg[k]], [flight.lon_deg[k]], [flight.alt_m[k]],
+        d = control.decide([flight.latitude_deg[k]], [flight.longitude_deg[k]],
+                           [flight.ellipsoid_height_m[k]],
                            [flight.heading_deg[k]], valid=[True], t_s=flight.stamp_s[k])
         out['phase'].append(int(control.phase[0]))
         out['inputs'].append(int(d.inputs_used[0]))
@@ -209,7 +210,7 @@ def test_bad_phase_parameters_are_refused(name: str, value: Any) -> None:
 def test_batch_engine_with_fast_sensors_decides_at_the_control_rate() -> None:
     """GPS 5 Hz, compass 10 Hz: the drop lands, each command held >= 1 s, within budget."""
     scenario = draw_scenario(5)
-    result = fly([scenario], record_tracks=1, gps_period_s=0.2, compass_period_s=0.1)
+    result = simulate_drops([scenario], record_tracks=1, gps_period_s=0.2, compass_period_s=0.1)
     track = result.tracks[0]
     assert np.allclose(np.diff(track['t_s']), 0.2)
     released = track['released']
@@ -217,7 +218,7 @@ def test_batch_engine_with_fast_sensors_decides_at_the_control_rate() -> None:
     assert np.diff(track['t_s'][changes]).min() >= 1.0 - 1e-6
     assert 0 < result.inputs_used[0] <= 2 * BUDGET
     with pytest.raises(ValueError, match='gps_period_s'):
-        fly([scenario], gps_period_s=0.3)
+        simulate_drops([scenario], gps_period_s=0.3)
 
 
 def test_the_phase_survives_a_checkpoint(tmp_path: Path) -> None:

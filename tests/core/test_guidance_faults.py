@@ -65,7 +65,7 @@ def track_enu_m(t_s: float) -> np.ndarray:
 
 
 def geo(enu_m: np.ndarray) -> tuple[float, float, float]:
-    """Return (lat_deg, lon_deg, alt_m) of an ENU position about ORIGIN."""
+    """Return (latitude_deg, longitude_deg, ellipsoid_height_m) of an ENU position about ORIGIN."""
     lat, lon, alt = ORIGIN.enu_to_geodetic(enu_m)
     return float(lat), float(lon), float(alt)
 
@@ -124,23 +124,24 @@ T_BAD = 5.0  # time of the injected bad fix, after good fixes at t = 0 .. 4
 
 def _bad_fix_cases() -> list[tuple[str, dict, Fault]]:
     lat, lon, alt = geo(track_enu_m(T_BAD))
-    base = {'status': 0, 'lat_deg': lat, 'lon_deg': lon, 'alt_m': alt, 'stamp_s': T_BAD,
+    base = {'status': 0, 'latitude_deg': lat, 'longitude_deg': lon, 'ellipsoid_height_m': alt,
+            'stamp_s': T_BAD,
             'now_s': T_BAD, 'enu_m': track_enu_m(T_BAD)}
     cases: list[tuple[str, dict[str, Any], Fault]] = [
         ('status NO_FIX', {'status': -1}, Fault.NO_FIX),
         ('status UNKNOWN (Jazzy default)', {'status': -2}, Fault.NO_FIX),
-        ('latitude 91', {'lat_deg': 91.0}, Fault.INVALID_FIX),
-        ('longitude -181', {'lon_deg': -181.0}, Fault.INVALID_FIX),
+        ('latitude 91', {'latitude_deg': 91.0}, Fault.INVALID_FIX),
+        ('longitude -181', {'longitude_deg': -181.0}, Fault.INVALID_FIX),
         ('ENU NaN', {'enu_m': np.array([np.nan, 0.0, 0.0])}, Fault.INVALID_FIX),
         ('stamp equal to the last accepted', {'stamp_s': T_BAD - 1.0}, Fault.STAMP_ORDER),
         ('stamp older than the last accepted', {'stamp_s': 2.5}, Fault.STAMP_ORDER),
         ('stamp 0.6 s in the future', {'stamp_s': T_BAD + 0.6}, Fault.STAMP_ORDER),
         ('stamp NaN', {'stamp_s': math.nan}, Fault.STAMP_ORDER),
         ('jump of 1 km', {'enu_m': track_enu_m(T_BAD) + [1000.0, 0.0, 0.0]}, Fault.FIX_JUMP),
-        ('NO_FIX and NaN altitude', {'status': -1, 'alt_m': math.nan},
+        ('NO_FIX and NaN altitude', {'status': -1, 'ellipsoid_height_m': math.nan},
          Fault.NO_FIX | Fault.INVALID_FIX),
     ]
-    for name in ('lat_deg', 'lon_deg', 'alt_m'):
+    for name in ('latitude_deg', 'longitude_deg', 'ellipsoid_height_m'):
         for value in (math.nan, math.inf, -math.inf):
             cases.append((f'{name} {value}', {name: value}, Fault.INVALID_FIX))
     return [(label, {**base, **change}, fault) for label, change, fault in cases]
@@ -286,7 +287,7 @@ def test_check_plan_accepts_a_good_plan() -> None:
     [({'east_m': None}, "'east_m' is missing"), ({'east_m': []}, "'east_m' is empty"),
      ({'north_m': [math.nan] * 101}, "'north_m' holds NaN"),
      ({'altitude_m': [0.0] * 101}, 'strictly decreasing'),
-     ({'time_s': [1.0, 2.0]}, "'time_s' has 2 points"),
+     ({'t_s': [1.0, 2.0]}, "'t_s' has 2 points"),
      ({'release_altitude_m': 'high'}, "'release_altitude_m' is not a number"),
      ({'carp_east_m': 10 ** 400}, 'OverflowError')],
 )

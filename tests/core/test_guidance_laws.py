@@ -19,7 +19,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios, simulate_drops
 from agas_guidance.controller import GuidanceController
 from agas_guidance.guidance_law import (
     guidance_step,
@@ -166,7 +166,8 @@ def paired_drops():
     """Return the paired drops, their plans and the paper law's result (budget enforced)."""
     scenarios = [draw_scenario(seed) for seed in PAIRED_SEEDS]
     plan = plan_scenarios(scenarios)
-    paper = fly(scenarios, law='paper', guidance=GuidanceParams(enforce_budget=True), plan=plan)
+    paper = simulate_drops(scenarios, law='paper', guidance=GuidanceParams(enforce_budget=True),
+                           plan=plan)
     return scenarios, plan, paper
 
 
@@ -176,14 +177,15 @@ def test_a_wind_law_beats_the_paper_law_on_the_same_drops_inside_the_budget(
     """Paired on 60 fixed drops, budget enforced: median miss below the paper's, <= 25 inputs."""
     scenarios, plan, paper = paired_drops
     guidance = GuidanceParams(enforce_budget=True)
-    wind = fly(scenarios, law=law, guidance=guidance, plan=plan, record_tracks=len(scenarios))
+    wind = simulate_drops(scenarios, law=law, guidance=guidance, plan=plan,
+                          record_tracks=len(scenarios))
     assert np.median(wind.miss_m) < np.median(paper.miss_m), (
         f'{law} CEP {np.median(wind.miss_m):.1f} m, paper {np.median(paper.miss_m):.1f} m')
     assert wind.inputs_used.max() <= guidance.budget_inputs
     if law == 'wind_hold':  # one riser at a time: two give less glide for two inputs
         assert max(int(t['released'].sum(axis=1).max()) for t in wind.tracks) == 1
     # The law stays inside the budget by itself, without the controller's refusal.
-    free = fly(scenarios, law=law, plan=plan)
+    free = simulate_drops(scenarios, law=law, plan=plan)
     assert free.inputs_used.max() <= guidance.budget_inputs
 
 

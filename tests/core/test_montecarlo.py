@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import json
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.scenario import draw_scenario, drop_seeds, ScenarioConfig
 from agas_tools.cli import main as agas
 import numpy as np
@@ -54,8 +54,8 @@ def test_montecarlo_row_is_the_same_drop_as_agas_drop(small_study, tmp_path, row
 def test_guidance_beats_the_uncontrolled_drop():
     """Same 60 drops with and without control: control shrinks the CEP several-fold."""
     scenarios = [draw_scenario(s) for s in drop_seeds(3, 60)]
-    controlled = fly(scenarios)
-    uncontrolled = fly(scenarios, controller='none')
+    controlled = simulate_drops(scenarios)
+    uncontrolled = simulate_drops(scenarios, controller='none')
     assert np.median(controlled.miss_m) < 0.5 * np.median(uncontrolled.miss_m)
     assert uncontrolled.inputs_used.sum() == 0
 
@@ -70,8 +70,8 @@ def test_budget_enforcement_caps_inputs():
     from agas_guidance.guidance_law import GuidanceParams
 
     scenarios = [draw_scenario(s) for s in drop_seeds(4, 40)]
-    free = fly(scenarios)
-    capped = fly(scenarios, guidance=GuidanceParams(enforce_budget=True))
+    free = simulate_drops(scenarios)
+    capped = simulate_drops(scenarios, guidance=GuidanceParams(enforce_budget=True))
     assert capped.budget_enforced and not free.budget_enforced
     over = free.inputs_used > 25
     assert over.sum() >= 2, 'the chosen drops must exceed the budget when it is not enforced'

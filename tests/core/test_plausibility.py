@@ -61,7 +61,7 @@ class Fix:
     enu_m: np.ndarray
     heading_deg: float
     status: int = 0
-    alt_m: float | None = None  # None: from enu_m
+    ellipsoid_height_m: float | None = None  # None: from enu_m
     sd_m: float = H_ACC_M / math.sqrt(2.0)  # per-axis sd the covariance reports
     covariance_type: int = COVARIANCE_DIAGONAL_KNOWN
     received_s: float | None = None  # None: the stamp plus LATENCY_S
@@ -130,8 +130,8 @@ def fly(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
             heading %= 360.0  # the old gate wrapped any finite heading
         heading_check.update(heading, now - 0.02, now - 0.02)
         lat, lon, alt = (float(v) for v in ORIGIN.enu_to_geodetic(fix.enu_m))
-        if fix.alt_m is not None:
-            alt = fix.alt_m
+        if fix.ellipsoid_height_m is not None:
+            alt = fix.ellipsoid_height_m
         enu = control.fix_to_enu_m(lat, lon, alt)
         variance = fix.sd_m ** 2
         covariance = [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, 2.25 * variance]
@@ -189,7 +189,7 @@ def test_altitude_of_minus_1000_km_spends_nothing(record: PlanRecord) -> None:
         start = first_below(stream, 400.0)
         for f in stream[start:]:
             f.enu_m = f.enu_m + [40.0, 0.0, 0.0]
-            f.alt_m = ORIGIN.alt_m - 1.0e6
+            f.ellipsoid_height_m = ORIGIN.ellipsoid_height_m - 1.0e6
         return stream
     scenario(record, 1.0, change, Fault.HEIGHT_RANGE)
 
@@ -199,11 +199,11 @@ def test_2d_fix_with_a_frozen_altitude_spends_nothing(record: PlanRecord, where:
     """A 2-D fix: the altitude stuck at ground level, or held at its last 3-D value."""
     def change(stream: list[Fix]) -> list[Fix]:
         start = first_below(stream, 400.0)
-        held = ORIGIN.alt_m if where == 'ground' else float(
+        held = ORIGIN.ellipsoid_height_m if where == 'ground' else float(
             ORIGIN.enu_to_geodetic(stream[start].enu_m)[2])
         for f in stream[start:]:
             f.enu_m = f.enu_m + [40.0, 0.0, 0.0]  # a 2-D solution's horizontal error too
-            f.alt_m = held
+            f.ellipsoid_height_m = held
         return stream
     scenario(record, 1.0, change, Fault.FROZEN_ALTITUDE)
 
@@ -326,17 +326,19 @@ def fly_synthetic(flight: SyntheticFlight, *, checks: bool) -> tuple[int, list[F
         heading = float(flight.heading_deg[k])
         if checks:
             heading_check.update(heading, now - 0.02, now - 0.02)
-            enu = control.fix_to_enu_m(flight.lat_deg[k], flight.lon_deg[k], flight.alt_m[k])
+            enu = control.fix_to_enu_m(flight.latitude_deg[k], flight.longitude_deg[k],
+                                       flight.ellipsoid_height_m[k])
             h2, v2 = float(flight.h_acc_m[k]) ** 2 / 2.0, float(flight.v_acc_m[k]) ** 2
             guiding = int(control.phase[0]) == FlightPhase.GUIDING
-            verdict = fix_check.check(0, flight.lat_deg[k], flight.lon_deg[k],
-                                      flight.alt_m[k], stamp, now, enu[0],
+            verdict = fix_check.check(0, flight.latitude_deg[k], flight.longitude_deg[k],
+                                      flight.ellipsoid_height_m[k], stamp, now, enu[0],
                                       [h2, 0, 0, 0, h2, 0, 0, 0, v2], 2, guiding=guiding)
             g = gate(verdict, heading_check.check(now), have_plan=True)
             valid = g.valid
             if guiding:
                 guiding_faults.append(g.faults)
-        d = control.decide([flight.lat_deg[k]], [flight.lon_deg[k]], [flight.alt_m[k]],
+        d = control.decide([flight.latitude_deg[k]], [flight.longitude_deg[k]],
+                           [flight.ellipsoid_height_m[k]],
                            [heading], valid=[valid], t_s=stamp)
         phases.append(int(control.phase[0]))
     return int(d.inputs_used[0]), guiding_faults, phases

@@ -15,9 +15,9 @@ def test_enu_round_trip_below_one_millimetre(origin):
     pos_enu_m = np.column_stack([rng.uniform(-5000.0, 5000.0, 2000),
                                  rng.uniform(-5000.0, 5000.0, 2000),
                                  rng.uniform(0.0, 3000.0, 2000)]).reshape(100, 20, 3)
-    lat_deg, lon_deg, alt_m = origin.enu_to_geodetic(pos_enu_m)
-    assert lat_deg.shape == lon_deg.shape == alt_m.shape == (100, 20)
-    back_enu_m = origin.geodetic_to_enu(lat_deg, lon_deg, alt_m)
+    latitude_deg, longitude_deg, ellipsoid_height_m = origin.enu_to_geodetic(pos_enu_m)
+    assert latitude_deg.shape == longitude_deg.shape == ellipsoid_height_m.shape == (100, 20)
+    back_enu_m = origin.geodetic_to_enu(latitude_deg, longitude_deg, ellipsoid_height_m)
     assert back_enu_m.shape == (100, 20, 3)
     assert np.max(np.abs(back_enu_m - pos_enu_m)) < 1e-3
 
@@ -25,37 +25,36 @@ def test_enu_round_trip_below_one_millimetre(origin):
 def test_origin_and_vertical_and_north():
     """The origin maps to 0; straight up changes only the height; +north raises latitude."""
     origin = GeoOrigin()
-    lat_deg, lon_deg, alt_m = enu_to_geodetic([[0.0, 0.0, 0.0], [0.0, 0.0, 1000.0],
-                                               [0.0, 100.0, 0.0], [100.0, 0.0, 0.0]],
-                                              origin.lat_deg, origin.lon_deg, origin.alt_m)
-    assert_allclose(lat_deg[:2], origin.lat_deg, atol=1e-12)
-    assert_allclose(lon_deg[:2], origin.lon_deg, atol=1e-12)
-    assert_allclose(alt_m[:2], [origin.alt_m, origin.alt_m + 1000.0], atol=1e-6)
-    assert lat_deg[2] > origin.lat_deg and lon_deg[3] > origin.lon_deg
+    o = (origin.latitude_deg, origin.longitude_deg, origin.ellipsoid_height_m)
+    lat, lon, height = enu_to_geodetic([[0.0, 0.0, 0.0], [0.0, 0.0, 1000.0],
+                                        [0.0, 100.0, 0.0], [100.0, 0.0, 0.0]], *o)
+    assert_allclose(lat[:2], origin.latitude_deg, atol=1e-12)
+    assert_allclose(lon[:2], origin.longitude_deg, atol=1e-12)
+    assert_allclose(height[:2], [o[2], o[2] + 1000.0], atol=1e-6)
+    assert lat[2] > origin.latitude_deg and lon[3] > origin.longitude_deg
     # 100 m north at 33 deg N is ~0.000902 deg of latitude (110.9 km per degree).
-    assert lat_deg[2] - origin.lat_deg == pytest.approx(100.0 / 110_904.0, rel=2e-3)
-    assert_allclose(geodetic_to_enu(origin.lat_deg, origin.lon_deg, origin.alt_m,
-                                    origin.lat_deg, origin.lon_deg, origin.alt_m),
-                    [0.0, 0.0, 0.0], atol=1e-9)
+    assert lat[2] - origin.latitude_deg == pytest.approx(100.0 / 110_904.0, rel=2e-3)
+    assert_allclose(geodetic_to_enu(*o, *o), [0.0, 0.0, 0.0], atol=1e-9)
 
 
 def test_default_origin_is_yuma_proving_ground():
     """The paper's GPS data come from the Yuma Proving Ground (about 33 N, 114.3 W)."""
     origin = GeoOrigin()
-    assert 32.5 < origin.lat_deg < 33.5 and -115.0 < origin.lon_deg < -114.0
+    assert 32.5 < origin.latitude_deg < 33.5 and -115.0 < origin.longitude_deg < -114.0
 
 
-@pytest.mark.parametrize('lat_deg, lon_deg, alt_m, field', [
-    (91.0, 0.0, 0.0, 'lat_deg'), (90.0, 0.0, 0.0, 'lat_deg'), (0.0, 180.5, 0.0, 'lon_deg'),
-    (0.0, -181.0, 0.0, 'lon_deg'), (0.0, 0.0, 20000.0, 'alt_m'), (0.0, 0.0, -600.0, 'alt_m'),
-    (float('nan'), 0.0, 0.0, 'lat_deg'), (0.0, 0.0, float('inf'), 'alt_m'),
+@pytest.mark.parametrize('latitude_deg, longitude_deg, ellipsoid_height_m, field', [
+    (91.0, 0.0, 0.0, 'latitude_deg'), (90.0, 0.0, 0.0, 'latitude_deg'),
+    (0.0, 180.5, 0.0, 'longitude_deg'), (0.0, -181.0, 0.0, 'longitude_deg'),
+    (0.0, 0.0, 20000.0, 'ellipsoid_height_m'), (0.0, 0.0, -600.0, 'ellipsoid_height_m'),
+    (float('nan'), 0.0, 0.0, 'latitude_deg'), (0.0, 0.0, float('inf'), 'ellipsoid_height_m'),
 ])
-def test_invalid_origin_raises(lat_deg, lon_deg, alt_m, field):
+def test_invalid_origin_raises(latitude_deg, longitude_deg, ellipsoid_height_m, field):
     """Out-of-range or non-finite origins raise ValueError naming the field."""
     with pytest.raises(ValueError, match=field):
-        GeoOrigin(lat_deg, lon_deg, alt_m)
+        GeoOrigin(latitude_deg, longitude_deg, ellipsoid_height_m)
     with pytest.raises(ValueError, match=field):
-        enu_to_geodetic(np.zeros(3), lat_deg, lon_deg, alt_m)
+        enu_to_geodetic(np.zeros(3), latitude_deg, longitude_deg, ellipsoid_height_m)
 
 
 def test_bad_enu_shape_raises():
@@ -71,9 +70,9 @@ def test_height_above_target_is_the_ellipsoidal_difference_not_enu_up(origin):
     A fix at the target's own ellipsoidal height 50 km away is 0 m above the target,
     although its ENU up coordinate is about -d^2 / (2 R) = -196 m (R = 6371 km).
     """
-    lat_deg, lon_deg, _ = origin.enu_to_geodetic([30_000.0, 40_000.0, 0.0])
-    enu_m = origin.geodetic_to_enu(lat_deg, lon_deg, origin.alt_m)
-    local_m = origin.geodetic_to_local_m(lat_deg, lon_deg, origin.alt_m)
+    latitude_deg, longitude_deg, _ = origin.enu_to_geodetic([30_000.0, 40_000.0, 0.0])
+    enu_m = origin.geodetic_to_enu(latitude_deg, longitude_deg, origin.ellipsoid_height_m)
+    local_m = origin.geodetic_to_local_m(latitude_deg, longitude_deg, origin.ellipsoid_height_m)
     assert enu_m[2] == pytest.approx(-196.0, abs=2.0)
     assert local_m[2] == 0.0
     assert_allclose(local_m[:2], enu_m[:2], rtol=0.0, atol=0.0)
@@ -86,20 +85,22 @@ def test_local_round_trip_keeps_height_and_ground_track(origin):
     pos_m = np.column_stack([rng.uniform(-60_000.0, 60_000.0, 500),
                              rng.uniform(-60_000.0, 60_000.0, 500),
                              rng.uniform(-100.0, 6000.0, 500)])
-    lat_deg, lon_deg, alt_m = origin.local_to_geodetic(pos_m)
-    assert_allclose(alt_m - origin.alt_m, pos_m[:, 2], rtol=0.0, atol=1e-6)
-    assert_allclose(origin.geodetic_to_local_m(lat_deg, lon_deg, alt_m), pos_m, rtol=0.0,
+    latitude_deg, longitude_deg, ellipsoid_height_m = origin.local_to_geodetic(pos_m)
+    assert_allclose(ellipsoid_height_m - origin.ellipsoid_height_m, pos_m[:, 2], rtol=0.0,
+                    atol=1e-6)
+    assert_allclose(origin.geodetic_to_local_m(latitude_deg, longitude_deg, ellipsoid_height_m),
+                    pos_m, rtol=0.0,
                     atol=1e-6)
 
 
 def test_local_equals_enu_at_the_target_and_nan_passes_through():
     """Straight above the target both frames agree; a NaN fix stays NaN (no warning)."""
     origin = GeoOrigin()
-    lat_deg, lon_deg, alt_m = origin.local_to_geodetic([[0.0, 0.0, 1200.0],
+    latitude_deg, longitude_deg, ellipsoid_height_m = origin.local_to_geodetic([[0.0, 0.0, 1200.0],
                                                         [np.nan, 0.0, 0.0]])
-    assert alt_m[0] == pytest.approx(origin.alt_m + 1200.0, abs=1e-9)
-    assert np.isnan(lat_deg[1])
+    assert ellipsoid_height_m[0] == pytest.approx(origin.ellipsoid_height_m + 1200.0, abs=1e-9)
+    assert np.isnan(latitude_deg[1])
     with np.errstate(invalid='ignore'):
-        local_m = origin.geodetic_to_local_m(lat_deg, lon_deg, alt_m)
+        local_m = origin.geodetic_to_local_m(latitude_deg, longitude_deg, ellipsoid_height_m)
     assert_allclose(local_m[0], [0.0, 0.0, 1200.0], atol=1e-6)
     assert np.isnan(local_m[1]).all()

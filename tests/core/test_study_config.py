@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from agas_common.dataclass_params import to_mapping
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.scenario import draw_scenario, drop_seeds
 from agas_guidance.study_config import (
     ConfigError,
@@ -190,7 +190,7 @@ def default_flight():
 
     scenarios = [draw_scenario(seed) for seed in (SA_ON_SEED, SA_OFF_SEED)]
     plan = plan_scenarios(scenarios)
-    return scenarios, plan, fly(scenarios, plan=plan)
+    return scenarios, plan, simulate_drops(scenarios, plan=plan)
 
 
 @pytest.mark.parametrize(('section', 'values', 'seeds'), MODEL_CHANGES)
@@ -200,8 +200,8 @@ def test_each_model_section_reaches_the_batch_engine(section: str, values: dict,
     """A changed model value lands the drops elsewhere (it is flown, not ignored)."""
     scenarios, plan, default = default_flight
     study = StudyConfig().with_overrides({section: values})
-    changed = fly(scenarios, guidance=study.guidance, models=study.models,
-                  plan=None if section == 'canopy' else plan)
+    changed = simulate_drops(scenarios, guidance=study.guidance, models=study.models,
+                             plan=None if section == 'canopy' else plan)
     for i, seed in enumerate((SA_ON_SEED, SA_OFF_SEED)):
         moved = not np.array_equal(changed.landing_en_m[i], default.landing_en_m[i])
         assert moved == (seed in seeds), (section, values, seed)
@@ -298,13 +298,14 @@ def test_keys_named_in_errors_are_the_keys_of_the_file() -> None:
 
 
 def test_a_config_flies_the_batch_engine_as_its_parts_say() -> None:
-    """fly(models=...) with the config's models equals fly with the same dataclasses."""
+    """simulate_drops(models=...) with the config's models equals fly with the same dataclasses."""
     study = StudyConfig().with_overrides({'canopy': {'apparent_mass_factor': 0.5}})
     scenarios = [draw_scenario(seed, study.scenario) for seed in (SA_ON_SEED, SA_OFF_SEED)]
     from agas_guidance.model_params import ModelParams
     from agas_sim_plant.canopy import C9
-    direct = fly(scenarios, models=ModelParams(canopy=replace(C9, apparent_mass_factor=0.5)))
-    via = fly(scenarios, models=study.models)
+    models = ModelParams(canopy=replace(C9, apparent_mass_factor=0.5))
+    direct = simulate_drops(scenarios, models=models)
+    via = simulate_drops(scenarios, models=study.models)
     assert np.array_equal(direct.landing_en_m, via.landing_en_m)
 
 

@@ -45,7 +45,8 @@ def plan_file(tmp_path: Path) -> Path:
     done = subprocess.run(
         [sys.executable, '-m', 'agas_tools.cli', 'plan', '--sounding', str(sounding),
          '--release-altitude', repr(float(scenario.release_altitude_m)), '--origin',
-         repr(origin.lat_deg), repr(origin.lon_deg), repr(origin.alt_m), '--out', str(plan)],
+         repr(origin.latitude_deg), repr(origin.longitude_deg), repr(origin.ellipsoid_height_m),
+         '--out', str(plan)],
         capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     return plan

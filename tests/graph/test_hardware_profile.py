@@ -148,8 +148,9 @@ def drop(tmp_path_factory: pytest.TempPathFactory) -> Drop:
     done = subprocess.run(
         [sys.executable, '-m', 'agas_tools.cli', 'plan', '--sounding', str(sounding),
          '--release-altitude', repr(float(scenario.release_altitude_m)), '--canopy',
-         scenario.config.canopy, '--origin', repr(origin.lat_deg), repr(origin.lon_deg),
-         repr(origin.alt_m), '--plan-id', f'seed {scenario.seed}', '--out', str(plan_file)],
+         scenario.config.canopy, '--origin', repr(origin.latitude_deg), repr(origin.longitude_deg),
+         repr(origin.ellipsoid_height_m), '--plan-id', f'seed {scenario.seed}', '--out',
+         str(plan_file)],
         capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     return Drop(bag, data, plan_file, data.commands.release, data.commands.inputs_used,
@@ -161,12 +162,14 @@ def test_agas_plan_makes_the_plan_the_graph_flew(drop: Drop) -> None:
     record = read_plan_file(drop.plan_file)
     plan, recorded = record.plan, drop.data.plan
     assert recorded is not None
-    for name, ours in (('time_s', plan.t_s[0]), ('altitude_m', plan.altitude_m[0]),
+    for name, ours in (('t_s', plan.t_s[0]), ('altitude_m', plan.altitude_m[0]),
                        ('east_m', plan.east_m[0]), ('north_m', plan.north_m[0]),
                        ('carp_en_m', plan.carp_en_m[0]), ('target_en_m', plan.target_en_m[0])):
         assert np.array_equal(ours, getattr(recorded, name)), name
-    assert (record.origin.lat_deg, record.origin.lon_deg, record.origin.alt_m) == \
-        (recorded.origin_lat_deg, recorded.origin_lon_deg, recorded.origin_alt_m)
+    assert (record.origin.latitude_deg, record.origin.longitude_deg,
+            record.origin.ellipsoid_height_m) == \
+        (recorded.origin_latitude_deg, recorded.origin_longitude_deg,
+         recorded.origin_ellipsoid_height_m)
     assert record.plan_id == recorded.plan_id
 
 
@@ -559,7 +562,8 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         k = sent[d.stamp_ns]['step']
         valid = d.status.faults == 0
         before_state = core.state
-        decision = core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
+        decision = core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
+                               [fixes.ellipsoid_height_m[k]],
                                [d.status.heading_deg], valid=[valid], t_s=d.stamp_ns / 1e9)
         if i == 0 and d.inputs_used != int(decision.inputs_used[0]):
             assert d.inputs_used > int(before_state.inputs_used[0]), (i, k)  # nothing lost
@@ -590,8 +594,9 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
     node, spin = listener_node
     record = read_plan_file(drop.plan_file)
     target_lat, target_lon, _ = record.origin.enu_to_geodetic([0.0, 0.0, 0.0])
-    moved = GeoOrigin(record.origin.lat_deg + 0.045, record.origin.lon_deg,
-                      record.origin.alt_m)  # the same plan, 5 km north: another drop zone
+    # the same plan, 5 km north: another drop zone
+    moved = GeoOrigin(record.origin.latitude_deg + 0.045, record.origin.longitude_deg,
+                      record.origin.ellipsoid_height_m)
     other = tmp_path / 'other_target.json'
     write_plan_file(other, PlanRecord(record.plan, moved, record.canopy, 'elsewhere'))
     malformed = tmp_path / 'malformed.json'
@@ -654,7 +659,7 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
         heading.header.stamp = ns_to_stamp(last_sent_ns)
         heading_pub.publish(heading)
         fix = NavSatFix(latitude=float(target_lat), longitude=float(target_lon),
-                        altitude=record.origin.alt_m + 500.0)
+                        altitude=record.origin.ellipsoid_height_m + 500.0)
         fix.header.stamp = ns_to_stamp(last_sent_ns)
         fix.status.status = NavSatStatus.STATUS_FIX
         fix_pub.publish(fix)

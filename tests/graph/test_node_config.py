@@ -125,6 +125,8 @@ BAD_STARTS = [
      'out of its range'),
     ('gps_emulator', ['-p', 'sample_period_s:=2.0'], 'must equal control_period_s'),
     ('gps_emulator', ['-p', 'sample_period_s:=1.5'], 'whole multiple of control_period_s'),
+    ('gps_emulator', ['-p', 'origin_altitude_m:=150.0'],
+     'parameter origin_altitude_m was renamed origin_ellipsoid_height_m'),
     ('compass_emulator', ['-p', 'seed:=-1'], 'out of its range'),
     ('trajectory_planner', [], 'set exactly one of forecast_wind_file'),
     ('trajectory_planner', ['-p', 'plan_file:={bad_plan}'], 'not valid json'),

@@ -3,7 +3,7 @@
 ``agas sitl --gps-period 0.2 --compass-period 0.1`` (GPS 5 Hz, compass 10 Hz; the plant's
 lockstep step is the GPS period, the compass node sends its latest sample with each
 step, the guidance decides once per 1 s control period and holds its command in between)
-must fly exactly the drop ``batch.fly(gps_period_s=0.2, compass_period_s=0.1)`` flies:
+must fly exactly the drop ``batch.simulate_drops(gps_period_s=0.2, compass_period_s=0.1)`` flies:
 the same command at every one of its 5 Hz steps, the same landing point and inputs.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
 from agas_tools.processes import pid_alive
@@ -31,7 +31,8 @@ def test_graph_with_fast_sensors_lands_where_the_batch_engine_lands(tmp_path: Pa
     code, out, err = sitl.finish(timeout_s=180.0)
     assert code == 0, f'agas sitl failed ({code}):\n{out}\n{err}'
     graph = json.loads(result_file.read_text())
-    batch = fly([draw_scenario(SEED)], record_tracks=1, gps_period_s=0.2, compass_period_s=0.1)
+    batch = simulate_drops([draw_scenario(SEED)], record_tracks=1, gps_period_s=0.2,
+                           compass_period_s=0.1)
     track = batch.tracks[0]
     assert np.allclose(np.diff(track['t_s']), 0.2)
     letters = [''.join(n for n, on in zip(RISER_NAMES, r) if on) for r in track['released']]

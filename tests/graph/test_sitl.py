@@ -2,8 +2,8 @@
 
 * Equivalence (the core acceptance test): for three seeds, with the paper's law and with
   ``wind_ipp`` (and the example plug-in law on one), the node graph lands where
-  ``agas_guidance.batch.fly([draw_scenario(seed)], law=...)`` lands (within 0.01 m), with
-  the same number of inputs and the same riser command at every control step.
+  ``agas_guidance.batch.simulate_drops([draw_scenario(seed)], law=...)`` lands (within
+  0.01 m), with the same number of inputs and the same riser command at every control step.
 * A node killed mid-flight (SIGKILL the guidance) or a stalled one (SIGSTOP the GPS
   emulator) makes `agas sitl` exit non-zero within a few seconds, naming the node, and
   leave no process behind.
@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 import signal
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
 from agas_tools.bag import drop_outcome, load_drop, summarize
@@ -51,7 +51,7 @@ def _letters(released: np.ndarray) -> str:
 def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, compose: bool,
                                                   tmp_path: Path) -> None:
     """Same seed and law: same landing point, inputs and per-step riser commands as
-    batch.fly, whether the nodes are processes or composed in one.
+    batch.simulate_drops, whether the nodes are processes or composed in one.
     """
     result_file = tmp_path / 'result.json'
     sitl = SitlProcess('--seed', str(seed), '--law', law, '--json', str(result_file),
@@ -60,7 +60,7 @@ def test_graph_lands_where_the_batch_engine_lands(law: str, seed: int, compose: 
     code, out, err = sitl.finish(timeout_s=90.0)
     assert code == 0, f'agas sitl failed ({code}):\n{out}\n{err}'
     graph = json.loads(result_file.read_text())
-    batch = fly([draw_scenario(seed)], law=law, record_tracks=1)
+    batch = simulate_drops([draw_scenario(seed)], law=law, record_tracks=1)
     track = batch.tracks[0]
 
     batch_commands = [_letters(r) for r in track['released']]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
 from agas_guidance.study_config import load_config
@@ -62,8 +62,9 @@ def test_graph_flies_a_non_default_config_as_the_batch_engine(tmp_path: Path) ->
     code, out, err = sitl.finish(timeout_s=120.0)
     assert code == 0, f'agas sitl failed ({code}):\n{out}\n{err}'
     graph = json.loads(result_file.read_text())
-    batch = fly([scenario], guidance=study.guidance, models=study.models, record_tracks=1)
-    default = fly([draw_scenario(SEED)])
+    batch = simulate_drops([scenario], guidance=study.guidance, models=study.models,
+                           record_tracks=1)
+    default = simulate_drops([draw_scenario(SEED)])
     assert batch.landing_en_m[0].tolist() != default.landing_en_m[0].tolist()
     commands = [''.join(n for n, on in zip(RISER_NAMES, r) if on)
                 for r in batch.tracks[0]['released']]

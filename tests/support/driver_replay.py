@@ -168,8 +168,9 @@ class DriverReplay:
         msg.header.frame_id = 'gps'
         msg.status.status = int(f.status[k])
         msg.status.service = NavSatStatus.SERVICE_GPS
-        msg.latitude, msg.longitude, msg.altitude = (float(f.lat_deg[k]), float(f.lon_deg[k]),
-                                                     float(f.alt_m[k]))
+        msg.latitude, msg.longitude, msg.altitude = (float(f.latitude_deg[k]),
+                                                     float(f.longitude_deg[k]),
+                                                     float(f.ellipsoid_height_m[k]))
         msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
         stamp_ns = self.now_ns()
         if kind == 'no_fix':

@@ -76,13 +76,13 @@ def plan() -> PlannedTrajectory:
     msg.header.frame_id = 'enu'
     msg.plan_id = 'fake-drop straight line'
     msg.canopy = 'c9'
-    msg.origin_latitude_deg, msg.origin_longitude_deg, msg.origin_altitude_m = ORIGIN
+    msg.origin_latitude_deg, msg.origin_longitude_deg, msg.origin_ellipsoid_height_m = ORIGIN
     msg.target_east_m, msg.target_north_m = TARGET_EN_M
     msg.carp_east_m, msg.carp_north_m = CARP_EN_M
     msg.release_altitude_m = RELEASE_ALTITUDE_M
     times = np.arange(0.0, RELEASE_ALTITUDE_M / SINK_RATE_M_S + 1e-9, 10.0)
     altitudes = RELEASE_ALTITUDE_M - SINK_RATE_M_S * times
-    msg.time_s = times.tolist()
+    msg.t_s = times.tolist()
     msg.altitude_m = altitudes.tolist()
     msg.east_m = [planned_en_m(a)[0] for a in altitudes]
     msg.north_m = [planned_en_m(a)[1] for a in altitudes]

@@ -30,11 +30,11 @@ def planned_trajectory() -> PlannedTrajectory:
     msg.canopy = 'c9'
     msg.origin_latitude_deg = 33.0131
     msg.origin_longitude_deg = -114.2637
-    msg.origin_altitude_m = 105.25
+    msg.origin_ellipsoid_height_m = 105.25
     msg.target_east_m, msg.target_north_m = 0.5, -0.25
     msg.carp_east_m, msg.carp_north_m = -812.125, 433.0625
     msg.release_altitude_m = 1000.0
-    msg.time_s = [0.0, 1.0, 2.0, 131.5]
+    msg.t_s = [0.0, 1.0, 2.0, 131.5]
     msg.altitude_m = [1000.0, 992.4, 984.8, 0.0]
     msg.east_m = [-812.125, -805.0, -798.5, 0.5]
     msg.north_m = [433.0625, 430.0, 427.25, -0.25]

@@ -46,7 +46,7 @@ from agas_sim_plant.wind import WindProfile
 import numpy as np
 from numpy.typing import NDArray
 
-ORIGIN = GeoOrigin(lat_deg=33.0131, lon_deg=-114.2637, alt_m=105.25)
+ORIGIN = GeoOrigin(latitude_deg=33.0131, longitude_deg=-114.2637, ellipsoid_height_m=105.25)
 """The target (WGS84, ellipsoidal height): the Yuma drop zone used across the tests."""
 START_UNIX_S = 1_765_800_000.0
 """Wall-clock stamp of the first fix (2025-12-15), s."""
@@ -69,7 +69,8 @@ class SyntheticFlight:
     Attributes:
         stamp_s: (K,) fix stamps, Unix s.
         enu_m: (K, 3) true positions, ENU at the target (up: height above it), m.
-        lat_deg, lon_deg, alt_m: (K,) the fixes (truth + receiver error), WGS84.
+        latitude_deg, longitude_deg, ellipsoid_height_m: (K,) the fixes (truth + receiver
+            error), WGS84.
         h_acc_m, v_acc_m: (K,) the receiver's 1-sigma accuracies (the covariance), m.
         heading_deg: (K,) compass heading published with each fix, deg.
         exit_s, main_open_s, touchdown_s: event stamps, Unix s (exit_s NaN: none).
@@ -78,9 +79,9 @@ class SyntheticFlight:
 
     stamp_s: FloatArray
     enu_m: FloatArray
-    lat_deg: FloatArray
-    lon_deg: FloatArray
-    alt_m: FloatArray
+    latitude_deg: FloatArray
+    longitude_deg: FloatArray
+    ellipsoid_height_m: FloatArray
     h_acc_m: FloatArray
     v_acc_m: FloatArray
     heading_deg: FloatArray
@@ -140,8 +141,9 @@ def _finish(rng: np.random.Generator, t_rel_s: FloatArray, enu_m: FloatArray,
     error = smooth * sigma * 0.9 + rng.standard_normal((k, 3)) * 0.1 * sigma
     lat, lon, alt = ORIGIN.enu_to_geodetic(enu_m + error)
     heading = np.mod(heading_deg + rng.normal(0.0, 2.0, k), 360.0)
-    return SyntheticFlight(stamp_s=START_UNIX_S + t_rel_s, enu_m=enu_m, lat_deg=lat,
-                           lon_deg=lon, alt_m=alt, h_acc_m=h_acc_m, v_acc_m=v_acc_m,
+    return SyntheticFlight(stamp_s=START_UNIX_S + t_rel_s, enu_m=enu_m, latitude_deg=lat,
+                           longitude_deg=lon, ellipsoid_height_m=alt, h_acc_m=h_acc_m,
+                           v_acc_m=v_acc_m,
                            heading_deg=heading,
                            exit_s=START_UNIX_S + events.get('exit', math.nan),
                            main_open_s=START_UNIX_S + events['main_open'],
@@ -316,9 +318,9 @@ def navsatfix(flight: SyntheticFlight, k: int, msg_type: Any, status_type: Any,
     msg.header.frame_id = 'gnss'
     msg.status.status = status_type.STATUS_FIX
     msg.status.service = status_type.SERVICE_GPS
-    msg.latitude, msg.longitude, msg.altitude = (float(flight.lat_deg[k]),
-                                                 float(flight.lon_deg[k]),
-                                                 float(flight.alt_m[k]))
+    msg.latitude, msg.longitude, msg.altitude = (float(flight.latitude_deg[k]),
+                                                 float(flight.longitude_deg[k]),
+                                                 float(flight.ellipsoid_height_m[k]))
     h2, v2 = float(flight.h_acc_m[k]) ** 2 / 2.0, float(flight.v_acc_m[k]) ** 2
     msg.position_covariance = [h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2]
     msg.position_covariance_type = msg_type.COVARIANCE_TYPE_DIAGONAL_KNOWN

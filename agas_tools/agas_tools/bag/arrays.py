@@ -27,6 +27,8 @@ from agas_common.conventions import (
     TOPIC_STATUS,
     TOPIC_TRUTH,
 )
+from agas_guidance.plan_messages import RENAMED_PLAN_FIELDS
+from agas_sensors.fix_messages import fix_geodetic
 from agas_tools.bag.errors import BagReadError
 from agas_tools.bag.files import resolve_bag_file
 from agas_tools.bag.reader import BagSummary, parse_run_metadata, read_messages, summarize
@@ -66,17 +68,17 @@ class FixSeries:
     """NavSatFix stream; ``pos_enu_m`` about the plan's origin (NaN without a plan)."""
 
     stamp_s: FloatArray = field(default_factory=_empty)
-    lat_deg: FloatArray = field(default_factory=_empty)
-    lon_deg: FloatArray = field(default_factory=_empty)
-    alt_m: FloatArray = field(default_factory=_empty)
+    latitude_deg: FloatArray = field(default_factory=_empty)
+    longitude_deg: FloatArray = field(default_factory=_empty)
+    ellipsoid_height_m: FloatArray = field(default_factory=_empty)
     status: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     pos_enu_m: FloatArray = field(default_factory=lambda: _empty(3))
 
     @property
     def valid(self) -> NDArray[np.bool_]:
         """Usable fixes: status >= STATUS_FIX (0) and finite coordinates."""
-        return (self.status >= 0) & np.isfinite(self.lat_deg) & np.isfinite(self.lon_deg) \
-            & np.isfinite(self.alt_m)
+        return (self.status >= 0) & np.isfinite(self.latitude_deg) \
+            & np.isfinite(self.longitude_deg) & np.isfinite(self.ellipsoid_height_m)
 
     def __len__(self) -> int:
         return int(self.stamp_s.size)
@@ -101,13 +103,13 @@ class PlanData:
     stamp_s: float
     plan_id: str
     canopy: str
-    origin_lat_deg: float
-    origin_lon_deg: float
-    origin_alt_m: float
+    origin_latitude_deg: float
+    origin_longitude_deg: float
+    origin_ellipsoid_height_m: float
     target_en_m: FloatArray
     carp_en_m: FloatArray
     release_altitude_m: float
-    time_s: FloatArray
+    t_s: FloatArray
     altitude_m: FloatArray
     east_m: FloatArray
     north_m: FloatArray
@@ -219,8 +221,8 @@ def _truth_row(m: Any) -> dict[str, Any]:
 
 
 def _fix_row(m: Any) -> dict[str, Any]:
-    return {'stamp_s': stamp_s(m.header.stamp), 'lat_deg': m.latitude,
-            'lon_deg': m.longitude, 'alt_m': m.altitude, 'status': m.status.status}
+    return {'stamp_s': stamp_s(m.header.stamp), **fix_geodetic(m)._asdict(),
+            'status': m.status.status}
 
 
 def _heading_row(m: Any) -> dict[str, Any]:
@@ -274,13 +276,23 @@ def _series(cls: type[_Series], rows: Sequence[Mapping[str, Any]]) -> _Series:
         getattr(empty, f.name).dtype) for f in dataclasses.fields(cls) if f.name in rows[0]})
 
 
+_OLD_PLAN_FIELDS = {new: old for old, new in RENAMED_PLAN_FIELDS.items()}
+
+
+def _plan_field(m: Any, name: str) -> Any:
+    """Return a plan message field; a bag recorded before a rename has its old name."""
+    if not hasattr(m, name) and name in _OLD_PLAN_FIELDS:
+        return getattr(m, _OLD_PLAN_FIELDS[name])
+    return getattr(m, name)
+
+
 def _plan_data(m: Any) -> PlanData:
     return PlanData(
         stamp_s(m.header.stamp), m.plan_id, m.canopy, float(m.origin_latitude_deg),
-        float(m.origin_longitude_deg), float(m.origin_altitude_m),
+        float(m.origin_longitude_deg), float(_plan_field(m, 'origin_ellipsoid_height_m')),
         np.array([m.target_east_m, m.target_north_m], dtype=np.float64),
         np.array([m.carp_east_m, m.carp_north_m], dtype=np.float64),
-        float(m.release_altitude_m), np.asarray(m.time_s, dtype=np.float64),
+        float(m.release_altitude_m), np.asarray(_plan_field(m, 't_s'), dtype=np.float64),
         np.asarray(m.altitude_m, dtype=np.float64), np.asarray(m.east_m, dtype=np.float64),
         np.asarray(m.north_m, dtype=np.float64))
 
@@ -350,11 +362,12 @@ def load_drop(path: str | os.PathLike[str], namespace: str | None = None, *,
     fix_origin = 'plan' if plan is not None else ''
     if rows[TOPIC_FIX]:
         fixes = _series(FixSeries, rows[TOPIC_FIX])
-        lat, lon, alt = fixes.lat_deg, fixes.lon_deg, fixes.alt_m
+        lat, lon, alt = fixes.latitude_deg, fixes.longitude_deg, fixes.ellipsoid_height_m
         usable = np.flatnonzero(fixes.valid)
         enu = np.full((lat.size, 3), np.nan)
         if plan is not None:
-            origin = (plan.origin_lat_deg, plan.origin_lon_deg, plan.origin_alt_m)
+            origin = (plan.origin_latitude_deg, plan.origin_longitude_deg,
+                      plan.origin_ellipsoid_height_m)
         elif usable.size:
             origin = (lat[usable[-1]], lon[usable[-1]], alt[usable[-1]])
             fix_origin = 'last fix'

@@ -84,11 +84,11 @@ def run_fit(args: argparse.Namespace) -> int:
     print(f'fixes: {len(fixes)} on {topic} ({int(valid.sum())} valid), first '
           f'{format_time(int(t0 * 1e9))}')
     try:
-        fit = fit_descent(fixes.stamp_s[valid] - t0, fixes.alt_m[valid],
+        fit = fit_descent(fixes.stamp_s[valid] - t0, fixes.ellipsoid_height_m[valid],
                           FitParams(window_s=args.window, geoid_height_m=args.geoid_height))
     except FitError as exc:
         raise UsageError(f'{args.bag}: {exc}') from None
-    ground_m = float(fixes.alt_m[valid][-1])
+    ground_m = float(fixes.ellipsoid_height_m[valid][-1])
     print(f'descent: touchdown {fit.touchdown_s:.1f} s after the first fix')
     print(f'steady main-canopy part: {fit.start_s:.1f} to {fit.end_s:.1f} s '
           f'({fit.n_fixes} fixes), {fit.top_m - ground_m:.0f} m to '

@@ -32,14 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def drop_result(seed: int, args: argparse.Namespace) -> dict:
     """Fly drop ``seed`` and return its outcome as a plain dict."""
-    from agas_guidance.batch import fly
+    from agas_guidance.batch import simulate_drops
     from agas_guidance.scenario import draw_scenario
 
     t0 = time.perf_counter()
     study = study_from_args(args)
     scenario = draw_scenario(seed, study.scenario)
-    result = fly([scenario], law=study.law.law, law_params=study.law.law_params,
-                 guidance=study.guidance, models=study.models)
+    result = simulate_drops([scenario], law=study.law.law, law_params=study.law.law_params,
+                            guidance=study.guidance, models=study.models)
     return {
         'seed': seed,
         'controller': result.controller,

@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help='a descent in stages instead of --canopy: an optional drogue or '
                              'freefall stage down to the main activation height, then the '
                              'main canopy (YAML/JSON, agas_tools/HARDWARE.md)')
-    parser.add_argument('--origin', type=float, nargs=3, metavar=('LAT', 'LON', 'ALT'),
+    parser.add_argument('--origin', type=float, nargs=3, metavar=('LAT', 'LON', 'HEIGHT'),
                         help='the target on the ground (ENU origin): WGS84 latitude and '
                              'longitude, deg, and ellipsoidal height, m (not MSL). Default: '
                              'the SITL origin on the Yuma Proving Ground')
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
                     f'{args.release_altitude}')
     check_output(args.out, '--out', force=args.force)
     origin = args.origin or [defaults.origin_latitude_deg, defaults.origin_longitude_deg,
-                             defaults.origin_altitude_m]
+                             defaults.origin_ellipsoid_height_m]
     ground_msl_m = (args.ground_msl if args.ground_msl is not None
                     else defaults.ground_msl_m)
     try:
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
             forecast_wind_file=str(args.sounding), plan_id=args.plan_id, canopy=args.canopy,
             descent_file=str(args.descent) if args.descent is not None else '',
             release_altitude_m=float(args.release_altitude), origin_latitude_deg=origin[0],
-            origin_longitude_deg=origin[1], origin_altitude_m=origin[2],
+            origin_longitude_deg=origin[1], origin_ellipsoid_height_m=origin[2],
             ground_msl_m=float(ground_msl_m))
         record = plan_record(cfg)
     except ConfigError as error:
@@ -95,6 +95,6 @@ def run(args: argparse.Namespace) -> int:
               f'{plan.t_s[0, -1] - plan.t_s[0, index]:.1f} s under the main')
     print(f'CARP ({plan.carp_en_m[0, 0]:.1f}, {plan.carp_en_m[0, 1]:.1f}) m ENU of the target '
           f'= lat {float(carp_lat):.6f}, lon {float(carp_lon):.6f} deg; target (ENU origin) '
-          f'lat {record.origin.lat_deg:.6f}, lon {record.origin.lon_deg:.6f} deg, '
-          f'{record.origin.alt_m:.1f} m ellipsoidal')
+          f'lat {record.origin.latitude_deg:.6f}, lon {record.origin.longitude_deg:.6f} deg, '
+          f'{record.origin.ellipsoid_height_m:.1f} m ellipsoidal')
     return 0

@@ -23,8 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description='Fly drop SEED through the ROS 2 node graph in lockstep sim time, one '
                     'process per node (or all in this one: --compose) on a private ROS domain, '
                     'and report where it landed. '
-                    'The node graph lands where `agas_guidance.batch.fly` lands the same '
-                    'seed. Exit code 0 at touchdown, 1 if a node dies or the graph stalls.')
+                    'The node graph lands where `agas_guidance.batch.simulate_drops` lands '
+                    'the same seed. Exit code 0 at touchdown, 1 if a node dies or the graph '
+                    'stalls.')
     parser.add_argument('--seed', type=int, required=True, help='drop seed (>= 0)')
     parser.add_argument('--record', type=Path, metavar='FILE.mcap',
                         help='record every stream of the graph to this MCAP bag')
