@@ -215,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     """Publish the fake drop (see the module docstring)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.qos import HistoryPolicy, QoSProfile
 
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--steps', type=int, default=DEFAULT_STEPS,
@@ -228,9 +229,14 @@ def main(argv: list[str] | None = None) -> int:
 
     rclpy.init()
     node = rclpy.create_node('fake_drop')
-    publishers = {rel: node.create_publisher(type(_example(rel)), qualified(rel, args.namespace),
-                                             qos)
-                  for rel, (_type, qos) in GRAPH_TOPICS.items()}
+    # The graph's QoS, with a history that holds the whole drop: at 100 steps per wall
+    # second a reliable writer's KEEP_LAST depth of 10 (the command streams') is 0.1 s, and
+    # a recorder stalled longer on a loaded machine would lose the overwritten samples.
+    publishers = {rel: node.create_publisher(
+        type(_example(rel)), qualified(rel, args.namespace),
+        QoSProfile(reliability=qos.reliability, durability=qos.durability,
+                   history=HistoryPolicy.KEEP_LAST, depth=max(qos.depth, args.steps + 2)))
+        for rel, (_type, qos) in GRAPH_TOPICS.items()}
     log = open(args.log, 'w', buffering=1)
     state = {'k': 0, 'started': False}
     deadline = time.monotonic() + args.wait_s
