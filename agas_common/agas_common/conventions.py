@@ -90,6 +90,17 @@ QOS_PLAN = QoSProfile(
     depth=1,
 )
 
+#: Subscribing to plans: transient local delivers each publisher's latest plan to a late
+#: joiner, and a reader history of one would keep only the last of them to arrive (a
+#: restarted guidance would see another publisher's plan and lose the planner's); with
+#: room for several, every offered plan reaches the callback and the guidance chooses.
+QOS_PLAN_SUBSCRIPTION = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+)
+
 #: /diagnostics: reliable, keep last 10 (the depth ROS's diagnostic_updater uses).
 QOS_DIAGNOSTICS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,

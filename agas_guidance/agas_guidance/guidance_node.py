@@ -75,7 +75,7 @@ from typing import Any
 from agas_common.conventions import (
     QOS_COMMAND,
     QOS_LOCKSTEP,
-    QOS_PLAN,
+    QOS_PLAN_SUBSCRIPTION,
     QOS_SENSOR,
     TOPIC_FIX,
     TOPIC_HEADING,
@@ -517,7 +517,8 @@ class GuidanceControllerNode(Node):
                                                      sensor_qos)
         except InvalidTopicNameException as error:
             raise ConfigError(f'invalid topic name: {error}') from None
-        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan, QOS_PLAN)
+        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan,
+                                 QOS_PLAN_SUBSCRIPTION)
         try:
             self._arm_sub = self.create_subscription(Bool, cfg.arm_topic, self._on_arm,
                                                      QOS_COMMAND)

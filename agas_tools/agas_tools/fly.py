@@ -39,7 +39,7 @@ from typing import Any, Callable, IO, Mapping
 from agas_common.conventions import (
     listening_qos,
     QOS_COMMAND,
-    QOS_PLAN,
+    QOS_PLAN_SUBSCRIPTION,
     TOPIC_PLAN,
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
@@ -312,7 +312,8 @@ class FlyMonitor(Node):
         self._command_sub = self.create_subscription(RiserCommand, TOPIC_RISER_COMMAND,
                                                      self._on_command, deep)
         if pinned_digest:
-            self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan, QOS_PLAN)
+            self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan,
+                                     QOS_PLAN_SUBSCRIPTION)
 
     def _on_plan(self, msg: PlannedTrajectory) -> None:
         """Report, once per digest, a plan on the wire that is not the pinned one."""

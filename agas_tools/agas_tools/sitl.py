@@ -39,7 +39,7 @@ from agas_common.conventions import (
     NAMESPACE,
     QOS_COMMAND,
     QOS_LOCKSTEP,
-    QOS_PLAN,
+    QOS_PLAN_SUBSCRIPTION,
     TOPIC_FIX,
     TOPIC_HEADING,
     TOPIC_PLAN,
@@ -388,7 +388,8 @@ class SupervisorNode(Node):
         self.status: GuidanceStatus | None = None
         # 1,000 deep: the graph sends about 1,000 messages per wall second at full speed.
         lockstep, command = listening_qos(QOS_LOCKSTEP), listening_qos(QOS_COMMAND)
-        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan, QOS_PLAN)
+        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan,
+                                 QOS_PLAN_SUBSCRIPTION)
         self.create_subscription(PlantState, TOPIC_TRUTH, self._on_truth, lockstep)
         self.create_subscription(NavSatFix, TOPIC_FIX, self._on_fix, lockstep)
         self.create_subscription(QuaternionStamped, TOPIC_HEADING, self._on_heading, lockstep)

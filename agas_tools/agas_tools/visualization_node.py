@@ -38,6 +38,7 @@ from agas_common.conventions import (
     QOS_COMMAND,
     QOS_LOCKSTEP,
     QOS_PLAN,
+    QOS_PLAN_SUBSCRIPTION,
     QOS_SENSOR,
     TOPIC_FIX,
     TOPIC_PLAN,
@@ -120,7 +121,8 @@ class VisualizationNode(Node):
         self._position_pub = self.create_publisher(PointStamped, TOPIC_VIS_POSITION,
                                                    QOS_COMMAND)
         self._markers_pub = self.create_publisher(MarkerArray, TOPIC_VIS_MARKERS, QOS_COMMAND)
-        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan, QOS_PLAN)
+        self.create_subscription(PlannedTrajectory, TOPIC_PLAN, self._on_plan,
+                                 QOS_PLAN_SUBSCRIPTION)
         sensor_qos = str(declare(self, 'sensor_qos', 'sensor_data', 'QoS of the fix '
                                  "subscription: 'sensor_data' (best effort, hears every "
                                  "driver) or 'reliable' (the simulation: nothing lost)",
