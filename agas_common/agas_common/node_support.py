@@ -10,7 +10,7 @@ little rclpy plumbing they have in common so that each node file is only its mes
 * :func:`run_node` is the ``main`` of every node: ``rclpy.init``, build the node, spin
   until SIGINT / SIGTERM, exit 0. A :class:`ConfigError` (bad parameter, malformed file)
   or a malformed ``--ros-args`` prints one line ``<node>: error: ...`` on stderr and
-  exits with :data:`EXIT_CONFIG_ERROR`, never with a traceback.
+  exits with :data:`EXIT_USAGE`, never with a traceback.
 * :func:`stamp_to_ns` / :func:`ns_to_stamp`: header stamps as integer nanoseconds, the
   exact form the lockstep protocol compares (``t_k = k * period_ns``).
 * :class:`SubscriberGate`: a start-up barrier, open once a publisher has matched a given
@@ -35,6 +35,7 @@ from types import FrameType, TracebackType
 from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from agas_common.conventions import QOS_DIAGNOSTICS, TOPIC_DIAGNOSTICS
+from agas_common.exit_codes import EXIT_USAGE
 from agas_common.health import Health
 from agas_common.units import NS_PER_S
 from builtin_interfaces.msg import Time
@@ -51,10 +52,6 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
-
-EXIT_CONFIG_ERROR = 2
-"""Exit code of a node that refused to start (bad parameter, malformed file or args)."""
-
 
 STOP_POLL_S = 0.1
 """Longest wait of one spin of :func:`run_node`: how late a stop signal is noticed."""
@@ -290,7 +287,7 @@ def run_node(node_factory: Callable[[], Node], name: str,
         args: command line (default ``sys.argv``).
 
     Returns:
-        0 after a normal shutdown (SIGINT / SIGTERM), :data:`EXIT_CONFIG_ERROR` when the
+        0 after a normal shutdown (SIGINT / SIGTERM), :data:`EXIT_USAGE` when the
         node refused to start.
     """
     try:
@@ -298,7 +295,7 @@ def run_node(node_factory: Callable[[], Node], name: str,
                    signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # rclpy raises RCLError for malformed --ros-args
         print(f'{name}: error: {_first_clause(str(error))}', file=sys.stderr)
-        return EXIT_CONFIG_ERROR
+        return EXIT_USAGE
     node: Node | None = None
     executor: SingleThreadedExecutor | None = None
     code = 0
@@ -311,7 +308,7 @@ def run_node(node_factory: Callable[[], Node], name: str,
                 stop.spin_once(executor, STOP_POLL_S)
         except ConfigError as error:
             print(f'{name}: error: {error}', file=sys.stderr)
-            code = EXIT_CONFIG_ERROR
+            code = EXIT_USAGE
         except ExternalShutdownException:
             pass
         finally:

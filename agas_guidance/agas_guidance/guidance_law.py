@@ -34,7 +34,7 @@ import math
 from typing import Any
 
 from agas_common.units import FT_TO_M
-from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
+from agas_sim_plant.actuators import GAS_BUDGET_INPUTS, RISER_NAMES
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -44,9 +44,6 @@ from .planner import Plan
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
-
-RISER_NAMES = ('A', 'B', 'C', 'D')
-"""Riser order of every (N, 4) riser array: A front, B right, C back, D left."""
 
 NO_RISER_TEXT = 'none'
 """How a command that releases no riser is shown to people (:func:`riser_text`)."""

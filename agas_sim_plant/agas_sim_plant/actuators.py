@@ -72,7 +72,7 @@ __all__ = [
     'target_glide_body',
 ]
 
-#: Riser names in array order.
+#: Riser names in the order of every (N, 4) riser array: A front, B right, C back, D left.
 RISER_NAMES: tuple[str, str, str, str] = ('A', 'B', 'C', 'D')
 
 #: Shape (4, 2): body-axis (x forward, y right) direction of each riser A, B, C, D.

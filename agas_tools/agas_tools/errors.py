@@ -16,12 +16,9 @@ from __future__ import annotations
 
 from typing import IO
 
-EXIT_OK = 0
-"""The command did what it was asked."""
-EXIT_FAILED = 1
-"""The run failed (see :class:`RunFailure`)."""
-EXIT_USAGE = 2
-"""A usage error (see :class:`UsageError`); the exit code of argparse's own errors too."""
+from agas_common.exit_codes import EXIT_FAILED, EXIT_OK, EXIT_USAGE
+
+__all__ = ['EXIT_FAILED', 'EXIT_OK', 'EXIT_USAGE', 'report', 'RunFailure', 'UsageError']
 
 
 class AgasError(Exception):

@@ -70,6 +70,7 @@ from agas_common.conventions import (
     TOPIC_TRUTH,
     TOPIC_VIS_MARKERS,
 )
+from agas_common.exit_codes import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from agas_common.node_support import ns_to_stamp, STOP_POLL_S, StopSignals
 from agas_msgs.msg import PlantState
 from agas_tools.bag import (
@@ -582,7 +583,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:
         print(f'bag_recorder: bad arguments: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     with StopSignals() as stop:  # a stop signal never lands inside a message take
         return _record(stop)
 
@@ -625,7 +626,7 @@ def _record(stop: StopSignals) -> int:
     except RecorderError as exc:
         print(f'bag_recorder: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_USAGE
     executor = recording_executor(node)
     executor.add_node(node)
     try:
@@ -637,10 +638,10 @@ def _record(stop: StopSignals) -> int:
         pass
     except RecorderError as exc:
         print(f'bag_recorder: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except OSError as exc:
         print(f'bag_recorder: writing {node.config.output} failed: {exc}', file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     finally:
         executor.shutdown()
         try:
@@ -649,7 +650,7 @@ def _record(stop: StopSignals) -> int:
             print(f'bag_recorder: closing {node.config.output} failed: {exc}',
                   file=sys.stderr)
         rclpy.try_shutdown()
-    return 0
+    return EXIT_OK
 
 
 if __name__ == '__main__':

@@ -39,7 +39,8 @@ import sys
 import time
 from typing import Any, Callable, Iterator
 
-from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
+from agas_common.exit_codes import EXIT_USAGE
+from agas_common.node_support import ns_to_stamp, stamp_to_ns
 from agas_guidance.controller import GuidanceController
 from agas_guidance.guidance_law import GuidanceParams, GuidanceState
 from agas_guidance.laws import get_law
@@ -685,7 +686,7 @@ def test_bad_plans_and_files_are_refused(ros_sandbox: RosSandbox, listener_node,
     for (cmd, prefix, expected), proc in zip(bad_starts, procs):
         out, err = proc.communicate(timeout=60)
         ours = [line for line in err.splitlines() if line.startswith(prefix)]
-        assert proc.returncode == EXIT_CONFIG_ERROR, (cmd, out, err)
+        assert proc.returncode == EXIT_USAGE, (cmd, out, err)
         assert 'Traceback' not in err and len(ours) == 1, (cmd, err)
         assert expected.lower() in ours[0].lower(), (cmd, ours[0])
 

@@ -18,7 +18,7 @@ import sys
 from typing import Any
 
 from agas_common.dataclass_params import to_mapping
-from agas_common.node_support import EXIT_CONFIG_ERROR
+from agas_common.exit_codes import EXIT_USAGE
 from agas_guidance.guidance_node import GuidanceControllerNode, GuidanceNodeConfig
 from agas_guidance.plan_messages import read_plan_file
 from agas_guidance.planner_node import PlannerNodeConfig, TrajectoryPlannerNode
@@ -154,7 +154,7 @@ def test_bad_parameters_stop_a_node_with_one_clear_line(ros_sandbox, sounding: P
     for (name, args, expected), proc in zip(BAD_STARTS, started):
         out, err = proc.communicate(timeout=60)
         ours = [line for line in err.splitlines() if line.startswith(f'{name}: error:')]
-        assert proc.returncode == EXIT_CONFIG_ERROR, (name, args, err)
+        assert proc.returncode == EXIT_USAGE, (name, args, err)
         assert 'Traceback' not in err, err
         assert len(ours) == 1, (name, args, err)
         assert expected.lower() in ours[0].lower(), (name, args, ours[0])

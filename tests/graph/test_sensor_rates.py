@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 
 from agas_guidance.batch import simulate_drops
-from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
+from agas_sim_plant.actuators import RISER_NAMES
 from agas_tools.processes import pid_alive
 import numpy as np
 import pytest

@@ -19,8 +19,8 @@ from pathlib import Path
 import signal
 
 from agas_guidance.batch import simulate_drops
-from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
+from agas_sim_plant.actuators import RISER_NAMES
 from agas_tools.bag import drop_outcome, load_drop, summarize
 from agas_tools.processes import pid_alive
 import numpy as np

@@ -13,9 +13,9 @@ import json
 from pathlib import Path
 
 from agas_guidance.batch import simulate_drops
-from agas_guidance.guidance_law import RISER_NAMES
 from agas_guidance.scenario import draw_scenario
 from agas_guidance.study_config import load_config
+from agas_sim_plant.actuators import RISER_NAMES
 from agas_tools.bag import parse_run_metadata, RUN_METADATA_NAME, summarize
 import numpy as np
 from support.graph import SitlProcess

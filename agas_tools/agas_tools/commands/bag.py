@@ -20,7 +20,7 @@ from typing import Any, TYPE_CHECKING
 
 from agas_common.units import NS_PER_S
 from agas_tools.commands.common import add_force_option, check_output
-from agas_tools.errors import RunFailure, UsageError
+from agas_tools.errors import EXIT_USAGE, RunFailure, UsageError
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from agas_tools.bag import BagSummary, DropOutcome
@@ -48,7 +48,7 @@ def register(subparsers: Any) -> None:
 
 def _usage(parser: argparse.ArgumentParser) -> int:
     parser.print_help()
-    return 2
+    return EXIT_USAGE
 
 
 def format_time(ns: int | None) -> str:

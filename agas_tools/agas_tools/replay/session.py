@@ -33,7 +33,7 @@ from agas_common.conventions import (
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
 )
-from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns, StopSignals
+from agas_common.node_support import ns_to_stamp, stamp_to_ns, StopSignals
 from agas_guidance.heading_messages import heading_deg_of, HEADING_MESSAGES
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, RiserCommand
 from agas_tools.bag import (
@@ -338,7 +338,7 @@ class Replayer:
         if code is None:
             return
         tail = self.guidance.log_tail(8)
-        if code == EXIT_CONFIG_ERROR:
+        if code == EXIT_USAGE:
             last = tail.splitlines()[-1] if tail else 'refused to start'
             raise UsageError(f'the guidance node refused its parameters: {last}')
         indented = '\n'.join('    ' + line for line in tail.splitlines()) or '    (none)'
