@@ -153,13 +153,14 @@ def sensor_sample_counts(scenario: DropScenario, gps_period_ns: int, compass_per
 
 
 def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = None,
-        guidance: GuidanceParams = GuidanceParams(), origin: GeoOrigin = GeoOrigin(),
-        plan: Plan | None = None, record_tracks: int = 0,
-        progress: ProgressCallback | None = None,
-        models: ModelParams = ModelParams(), law: str | None = None,
-        law_params: Mapping[str, Any] | None = None,
-        phases: FlightPhaseParams = FlightPhaseParams(), gps_period_s: float | None = None,
-        compass_period_s: float | None = None) -> BatchResult:
+                   guidance: GuidanceParams = GuidanceParams(), origin: GeoOrigin = GeoOrigin(),
+                   plan: Plan | None = None, record_tracks: int = 0,
+                   progress: ProgressCallback | None = None,
+                   models: ModelParams = ModelParams(), law: str | None = None,
+                   law_params: Mapping[str, Any] | None = None,
+                   phases: FlightPhaseParams = FlightPhaseParams(),
+                   gps_period_s: float | None = None,
+                   compass_period_s: float | None = None) -> BatchResult:
     """Simulate the scenarios' drops together (closed loop) and return where they landed.
 
     Args:

@@ -1,5 +1,4 @@
-"""
-Tolerance cone around the planned trajectory (Dellicker et al. 2001, Fig. 6).
+"""Tolerance cone around the planned trajectory (Dellicker et al. 2001, Fig. 6).
 
 The paper: "A tolerance cone is established about the planned trajectory (Fig. 6)
 starting at 600 ft (183 m) at the beginning of the trajectory and gradually decreasing
@@ -32,8 +31,7 @@ def cone_radius_m(
     top_radius_m: float = TOP_RADIUS_M,
     ground_radius_m: float = GROUND_RADIUS_M,
 ) -> NDArray[np.float64]:
-    """
-    Radius of the tolerance cone at the given heights.
+    """Radius of the tolerance cone at the given heights.
 
     Args:
         altitude_m: current height above the target ground level (ENU up), m; shape (N,)

@@ -1,5 +1,4 @@
-"""
-Checks that let the guidance run on real sensor data.
+"""Checks that let the guidance run on real sensor data.
 
 Rules, in one place:
 
@@ -143,8 +142,7 @@ WGS84_E2 = 6.69437999014e-3
 
 
 class Fault(enum.IntFlag):
-    """
-    Fault bits of a guidance decision; values equal the ``FAULT_*`` of GuidanceStatus.msg.
+    """Fault bits of a guidance decision; values equal the ``FAULT_*`` of GuidanceStatus.msg.
 
     Several may be active at once.  A fault never causes a release.
     """
@@ -201,8 +199,7 @@ _ALL_FAULTS = int(FIX_FAULTS | Fault.NO_HEADING | Fault.BAD_HEADING | PLAN_FAULT
 
 
 def describe(faults: int) -> str:
-    """
-    Return the human-readable list of the active faults, e.g. ``'no fix; stale fix'``.
+    """Return the human-readable list of the active faults, e.g. ``'no fix; stale fix'``.
 
     Args:
         faults: bitwise OR of :class:`Fault` bits (a plain int is fine).
@@ -233,8 +230,7 @@ def _check_number(name: str, value: Any, low: float, high: float = math.inf) -> 
 
 @dataclass(frozen=True)
 class DataCheckParams:
-    """
-    Thresholds of the data checks (defaults for the AGAS C-9 / G-12 drops).
+    """Thresholds of the data checks (defaults for the AGAS C-9 / G-12 drops).
 
     Attributes:
         fix_timeout_s: a fix stream with no accepted fix for longer than this is stale, s.
@@ -360,8 +356,7 @@ class DataCheckParams:
 
 @dataclass(frozen=True)
 class FixVerdict:
-    """
-    Result of checking one fix.
+    """Result of checking one fix.
 
     Attributes:
         usable: True if the guidance may decide from this fix.
@@ -375,8 +370,7 @@ class FixVerdict:
 
 @dataclass(frozen=True)
 class HeadingVerdict:
-    """
-    Whether a heading is available for a decision.
+    """Whether a heading is available for a decision.
 
     Attributes:
         usable: True if the guidance may use ``heading_deg``.
@@ -403,8 +397,7 @@ def _offset_m(
     reference: tuple[float, float, float, FloatArray | None],
     point: tuple[float, float, float, FloatArray | None],
 ) -> float:
-    """
-    Return the 3-D distance between two fixes, m (inf if it cannot be computed).
+    """Return the 3-D distance between two fixes, m (inf if it cannot be computed).
 
     Uses the ENU positions when both fixes carry one; otherwise a local tangent plane at
     the reference (WGS84 radii of curvature), which is within 0.1 % of the true distance
@@ -436,8 +429,7 @@ NAVSAT_COVARIANCE_TYPE_UNKNOWN = 0
 
 @dataclass(frozen=True)
 class PlanEnvelope:
-    """
-    What the plausibility checks need of the plan flown (one drop).
+    """What the plausibility checks need of the plan flown (one drop).
 
     Attributes:
         top_m: the plan's release height above the target, m.
@@ -477,8 +469,7 @@ class PlanEnvelope:
 
 
 def covariance_sd_m(position_covariance: Any, covariance_type: Any) -> tuple[float, float] | None:
-    """
-    Return the (horizontal, vertical) 1-sigma errors of a NavSatFix covariance, m.
+    """Return the (horizontal, vertical) 1-sigma errors of a NavSatFix covariance, m.
 
     The horizontal sd is the semi-major axis of the east-north block (ENU, row-major
     m^2, as ``sensor_msgs/NavSatFix`` defines ``position_covariance``).  None when the
@@ -511,8 +502,7 @@ class _Point:
 
 
 class FixCheck:
-    """
-    Stateful checks of one fix stream (one per drop); see the module docstring.
+    """Stateful checks of one fix stream (one per drop); see the module docstring.
 
     Args:
         params: thresholds.
@@ -566,8 +556,7 @@ class FixCheck:
         return self._reference[:3]
 
     def stale(self, now_s: float) -> bool:
-        """
-        Return True if no fix was accepted for longer than ``fix_timeout_s``.
+        """Return True if no fix was accepted for longer than ``fix_timeout_s``.
 
         Before the first accepted fix the start grace (``fix_timeout_s`` from ``start_s``)
         applies; a non-finite clock counts as stale.
@@ -594,8 +583,7 @@ class FixCheck:
         covariance_type: Any = NAVSAT_COVARIANCE_TYPE_UNKNOWN,
         guiding: bool = False,
     ) -> FixVerdict:
-        """
-        Check one fix and remember it if it is usable.
+        """Check one fix and remember it if it is usable.
 
         Never raises.
 
@@ -792,8 +780,7 @@ class FixCheck:
 
 
 class HeadingCheck:
-    """
-    Stateful checks of one heading stream; see the module docstring.
+    """Stateful checks of one heading stream; see the module docstring.
 
     Call :meth:`update` on every heading message and :meth:`check` at each decision.
 
@@ -810,8 +797,7 @@ class HeadingCheck:
         self._latest_faults = Fault.NO_HEADING
 
     def update(self, heading_deg: float | None, stamp_s: float, now_s: float) -> HeadingVerdict:
-        """
-        Check one heading message and remember it; never raises.
+        """Check one heading message and remember it; never raises.
 
         Args:
             heading_deg: compass heading of body x, degrees clockwise from north; None or NaN if
@@ -843,8 +829,7 @@ class HeadingCheck:
         return self.check(now)
 
     def check(self, now_s: float) -> HeadingVerdict:
-        """
-        Return whether a heading is usable at receive-clock time ``now_s``; never raises.
+        """Return whether a heading is usable at receive-clock time ``now_s``; never raises.
 
         Not usable: no heading yet, the latest message was bad (its faults), or the last
         good one arrived more than ``heading_timeout_s`` ago (NO_HEADING).
@@ -893,8 +878,7 @@ def check_plan_target(
     expected_target_en_m: ArrayLike | None = None,
     tolerance_m: float = 1.0,
 ) -> tuple[Fault, str]:
-    """
-    Check the target of an already parsed single-drop plan (the last step of check_plan).
+    """Check the target of an already parsed single-drop plan (the last step of check_plan).
 
     Args:
         plan: the N = 1 plan, e.g. from :func:`agas_guidance.planner.plan_from_dict`.
@@ -920,8 +904,7 @@ def check_plan(
     expected_target_en_m: ArrayLike | None = None,
     tolerance_m: float = 1.0,
 ) -> tuple[Plan | None, Fault, str]:
-    """
-    Validate a plan received as a dictionary (the fields of ``PlannedTrajectory``).
+    """Validate a plan received as a dictionary (the fields of ``PlannedTrajectory``).
 
     Never raises for any ``plan_dict``: whatever :func:`agas_guidance.planner.plan_from_dict`
     refuses becomes BAD_PLAN with its message.
@@ -961,8 +944,7 @@ def check_plan(
 
 
 class FaultLog:
-    """
-    Turn fault bits into log lines: once when a fault becomes active, once when it clears.
+    """Turn fault bits into log lines: once when a fault becomes active, once when it clears.
 
     Lines read ``'fault: stale fix'`` (optionally with a detail: ``'fault: bad plan
     (plan field 'east_m' is empty)'``) and ``'cleared: stale fix'``.  A fault that stays
@@ -979,8 +961,7 @@ class FaultLog:
         return self._active
 
     def update(self, faults: int, details: Mapping[Fault, str] | None = None) -> list[str]:
-        """
-        Return the lines to log for the faults now active.
+        """Return the lines to log for the faults now active.
 
         Args:
             faults: bitwise OR of the active fault bits.
@@ -1011,8 +992,7 @@ class FaultLog:
 
 @dataclass(frozen=True)
 class DataGate:
-    """
-    What the node does with one decision, from the data checks.
+    """What the node does with one decision, from the data checks.
 
     Attributes:
         valid: the ``valid`` flag for :func:`agas_guidance.guidance_law.guidance_step`.
@@ -1034,8 +1014,7 @@ def gate(
     have_plan: bool,
     plan_faults: int = Fault.NONE,
 ) -> DataGate:
-    """
-    Combine the checks of one decision into the ``valid`` flag, the faults and the mode.
+    """Combine the checks of one decision into the ``valid`` flag, the faults and the mode.
 
     The decision is valid only with a usable fix, a usable heading and a usable plan.
     A rejected plan message does not replace a usable plan already held (the node keeps

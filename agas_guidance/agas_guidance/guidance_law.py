@@ -1,5 +1,4 @@
-"""
-Bang-bang trajectory-tracking guidance law (Dellicker et al. 2001, Figs. 6-7, eqs. 1-2).
+"""Bang-bang trajectory-tracking guidance law (Dellicker et al. 2001, Figs. 6-7, eqs. 1-2).
 
 The paper's law, for each drop at each decision:
 
@@ -67,8 +66,7 @@ COMPONENT_THRESHOLD = 0.3
 
 
 class GuidanceMode(enum.IntEnum):
-    """
-    Guidance mode per drop; values match the ``MODE_*`` constants of GuidanceStatus.msg.
+    """Guidance mode per drop; values match the ``MODE_*`` constants of GuidanceStatus.msg.
 
     :func:`guidance_step` returns DRIFTING, TRACKING, OUT_OF_GAS or NO_FIX; WAITING (no
     plan or no decision yet) and LANDED (at or below ground) are set by the caller.
@@ -84,8 +82,7 @@ class GuidanceMode(enum.IntEnum):
 
 @dataclass(frozen=True)
 class GuidanceParams:
-    """
-    Parameters of the guidance law (defaults: the paper's values).
+    """Parameters of the guidance law (defaults: the paper's values).
 
     Attributes:
         top_radius_m: tolerance-cone radius at the release height, m (600 ft).
@@ -143,8 +140,7 @@ class GuidanceParams:
 
 @dataclass
 class GuidanceState:
-    """
-    What the guidance law remembers between decisions, one row per drop.
+    """What the guidance law remembers between decisions, one row per drop.
 
     Attributes:
         control_on: (N,) hysteresis state: True from leaving the cone until back
@@ -191,8 +187,7 @@ class GuidanceState:
 
 @dataclass(frozen=True)
 class GuidanceDecision:
-    """
-    One decision for N drops.
+    """One decision for N drops.
 
     Attributes:
         released: (N, 4) bool riser command [A, B, C, D] to hold until the next decision.
@@ -220,8 +215,7 @@ class GuidanceDecision:
 
 
 def body_error_m(error_en_m: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
-    """
-    Eq. (1): rotate the horizontal position error into body axes by heading only.
+    """Eq. (1): rotate the horizontal position error into body axes by heading only.
 
     ``x_b = e sin(h) + n cos(h)`` (forward, riser A), ``y_b = e cos(h) - n sin(h)``
     (right, riser B).
@@ -254,8 +248,7 @@ def _normalized(body_error: FloatArray) -> FloatArray:
 def select_risers(
     body_error_m: ArrayLike, threshold: float = COMPONENT_THRESHOLD
 ) -> BoolArray:
-    """
-    Eq. (2): which risers to release for a body-axis error.
+    """Eq. (2): which risers to release for a body-axis error.
 
     ``input = sign(P_b / |P_b|)``; +x releases A, -x C, +y B, -y D, each only if the
     magnitude of that normalized component exceeds ``threshold``.  A zero or non-finite
@@ -296,8 +289,7 @@ def guidance_step(
     params: GuidanceParams,
     valid: ArrayLike | None = None,
 ) -> tuple[GuidanceState, GuidanceDecision]:
-    """
-    One guidance decision for N drops (the paper's law, see the module docstring).
+    """One guidance decision for N drops (the paper's law, see the module docstring).
 
     Never raises for inputs of the right shapes and never returns NaN in the command.
     A drop whose ``valid`` flag is False, or whose fix or heading is not finite, releases

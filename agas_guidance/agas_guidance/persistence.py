@@ -1,5 +1,4 @@
-"""
-Restart safety of the guidance: a checkpoint of what the gas budget depends on.
+"""Restart safety of the guidance: a checkpoint of what the gas budget depends on.
 
 The guidance law remembers three things between decisions (``GuidanceState``): the
 hysteresis flag ``control_on``, the riser command held ``released`` and the input count
@@ -92,8 +91,7 @@ def _is_real(value: Any) -> bool:
 
 @dataclass(frozen=True)
 class GuidanceCheckpoint:
-    """
-    The guidance state of one drop after a decision, and what it belongs to.
+    """The guidance state of one drop after a decision, and what it belongs to.
 
     Attributes:
         plan_id: identity of the plan flown (non-empty; see :func:`plan_digest`).
@@ -172,8 +170,7 @@ class GuidanceCheckpoint:
 
 
 def plan_digest(plan: Plan, row: int = 0) -> str:
-    """
-    Return a content identity of one plan row: ``'sha256:'`` and 16 hex digits.
+    """Return a content identity of one plan row: ``'sha256:'`` and 16 hex digits.
 
     ``PlannedTrajectory.plan_id`` is free-form and may be empty or reused; the digest of
     the plan's numbers is not.  A plan round-tripped through ``plan_to_dict`` /
@@ -204,8 +201,7 @@ def checkpoint_from_state(
     law: Any = None,
     phase: int = -1,
 ) -> GuidanceCheckpoint:
-    """
-    Return the checkpoint of one drop (row) of a guidance state.
+    """Return the checkpoint of one drop (row) of a guidance state.
 
     Args:
         state: the state after the decision (``guidance_step``'s ``new_state``).
@@ -237,8 +233,7 @@ def checkpoint_from_state(
 
 
 def state_from_checkpoint(checkpoint: GuidanceCheckpoint, law: Any = None) -> Any:
-    """
-    Return the N = 1 guidance state recorded in a checkpoint, exactly.
+    """Return the N = 1 guidance state recorded in a checkpoint, exactly.
 
     Args:
         checkpoint: the loaded checkpoint.
@@ -272,8 +267,7 @@ def state_from_checkpoint(checkpoint: GuidanceCheckpoint, law: Any = None) -> An
 
 
 def save_checkpoint(path: str | os.PathLike[str], checkpoint: GuidanceCheckpoint) -> None:
-    """
-    Write a checkpoint as JSON, atomically (temporary file, fsync, ``os.replace``).
+    """Write a checkpoint as JSON, atomically (temporary file, fsync, ``os.replace``).
 
     Args:
         path: the checkpoint file; its directory must exist.
@@ -320,8 +314,7 @@ def load_checkpoint(
     tolerance_m: float = 1.0,
     log: Callable[[str], None] | None = None,
 ) -> GuidanceCheckpoint | None:
-    """
-    Read the checkpoint of a plan, if there is one.
+    """Read the checkpoint of a plan, if there is one.
 
     Args:
         path: the checkpoint file.
@@ -388,8 +381,7 @@ def load_checkpoint(
 
 
 def check_writable(path: str | os.PathLike[str]) -> None:
-    """
-    Check that a checkpoint can be written at ``path`` (its directory takes a new file).
+    """Check that a checkpoint can be written at ``path`` (its directory takes a new file).
 
     Raises:
         OSError: naming the path, if the directory does not exist or refuses a file, or the
@@ -407,8 +399,7 @@ def check_writable(path: str | os.PathLike[str]) -> None:
 
 
 def move_aside(path: str | os.PathLike[str], why: str, now_utc: str) -> Path:
-    """
-    Rename an unusable checkpoint to ``NAME.<why>-<now_utc>`` (never over another file).
+    """Rename an unusable checkpoint to ``NAME.<why>-<now_utc>`` (never over another file).
 
     Args:
         path: the checkpoint.
@@ -437,8 +428,7 @@ def resume_inputs_used(
     reported_inputs: int | None,
     budget_inputs: int,
 ) -> tuple[int, str]:
-    """
-    Return the input count to resume with, and why (see the module docstring).
+    """Return the input count to resume with, and why (see the module docstring).
 
     Args:
         checkpoint_inputs:

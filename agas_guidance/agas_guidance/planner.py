@@ -1,5 +1,4 @@
-"""
-Reference trajectory and computed air release point (Dellicker et al. 2001, Fig. 6).
+"""Reference trajectory and computed air release point (Dellicker et al. 2001, Fig. 6).
 
 The paper: "A pre-planned trajectory, based on the best wind estimate available, must be
 determined and provided to the guidance computer", and "the reference trajectory
@@ -101,8 +100,7 @@ def _frozen_2d(name: str, value: ArrayLike) -> FloatArray:
 
 @dataclass(frozen=True)
 class Plan:
-    """
-    Planned trajectories of N drops, one row per drop, M points per row (padded).
+    """Planned trajectories of N drops, one row per drop, M points per row (padded).
 
     Attributes:
         altitude_m: (N, M) height above the target ground, m.  Each row starts at its
@@ -213,8 +211,7 @@ class Plan:
         return count
 
     def position_at_altitude_en_m(self, altitude_m: ArrayLike) -> FloatArray:
-        """
-        Planned horizontal position of each drop at the given heights.
+        """Planned horizontal position of each drop at the given heights.
 
         Linear in altitude between plan points, exact at them; the height is clamped to
         ``[0, release_altitude_m]`` (NaN is treated as 0).  Computed elementwise per row
@@ -251,8 +248,7 @@ class Plan:
         return np.stack([east, north], axis=1)
 
     def _count_above(self, query: FloatArray) -> NDArray[np.intp]:
-        """
-        Per row, the number of points strictly above ``query`` (N,), a height >= 0.
+        """Per row, the number of points strictly above ``query`` (N,), a height >= 0.
 
         ``np.sum(altitude_m > query[:, None], axis=1)`` by a binary search of every row
         at once: a row is non-increasing (strictly decreasing to 0, then padded with 0,
@@ -290,8 +286,7 @@ class Plan:
 
     @staticmethod
     def stack(plans: Sequence[Plan]) -> Plan:
-        """
-        Concatenate plans (any number of rows each) into one batch, padded to a common M.
+        """Concatenate plans (any number of rows each) into one batch, padded to a common M.
 
         Raises:
             ValueError: if ``plans`` is empty.
@@ -317,8 +312,7 @@ class Plan:
 
 
 def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
-    """
-    Export a single-drop plan as plain Python lists and floats.
+    """Export a single-drop plan as plain Python lists and floats.
 
     The keys are the field names of ``agas_msgs/PlannedTrajectory``: ``t_s``,
     ``altitude_m``, ``east_m``, ``north_m`` (lists, one entry per point from release to
@@ -347,8 +341,7 @@ def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
 
 
 def plan_from_dict(data: Mapping[str, Any]) -> Plan:
-    """
-    Build a single-drop plan from the dictionary form of :func:`plan_to_dict`.
+    """Build a single-drop plan from the dictionary form of :func:`plan_to_dict`.
 
     Extra keys (header, origin, plan id, ...) are ignored.
 
@@ -441,8 +434,7 @@ def resample_trajectory(
     pos_enu_m: ArrayLike,
     altitude_step_m: float = 1.0,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """
-    Resample a descending trajectory onto a fixed altitude grid.
+    """Resample a descending trajectory onto a fixed altitude grid.
 
     The grid is the release height (first point) followed by the multiples of
     ``altitude_step_m`` strictly below it down to 0.  Time and horizontal position are
@@ -490,8 +482,7 @@ def make_plan(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan the reference trajectory and the CARP for one drop (N = 1).
+    """Plan the reference trajectory and the CARP for one drop (N = 1).
 
     The uncontrolled canopy is flown from ``(0, 0, release_altitude_m)`` through the
     forecast wind with the plant's equations of motion.  The wind depends on altitude
@@ -595,8 +586,7 @@ def make_plans(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan N drops at once: row i equals ``make_plan`` of drop i, to the bit.
+    """Plan N drops at once: row i equals ``make_plan`` of drop i, to the bit.
 
     The N uncontrolled flights are stepped together by one ``agas_sim_plant.plant.Plant``
     (no riser, no turn; every plant operation is element-wise per drop, so a row does not
@@ -666,8 +656,7 @@ def make_staged_plans(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan N drops of a descent in stages (``agas_guidance.descent.Descent``).
+    """Plan N drops of a descent in stages (``agas_guidance.descent.Descent``).
 
     A one-stage descent is :func:`make_plans` itself (bit-identical). Otherwise each stage
     is flown by its own uncontrolled :class:`agas_sim_plant.plant.Plant`, all N drops

@@ -1,5 +1,4 @@
-"""
-Riser actuators (pneumatic muscles): release logic, gas budget, glide response.
+"""Riser actuators (pneumatic muscles): release logic, gas budget, glide response.
 
 Paper (Dellicker et al. 2001): four pneumatic muscle actuators, one per riser,
 all pressurized after deployment; depressurizing ("releasing") one lengthens
@@ -88,8 +87,7 @@ definition of the budget; the guidance's ``budget_inputs`` defaults to it."""
 
 @dataclass(frozen=True)
 class ActuatorParams:
-    """
-    Riser actuator parameters.
+    """Riser actuator parameters.
 
     Attributes:
         glide_increment: Glide-ratio increment of one released riser [-]
@@ -117,8 +115,7 @@ class ActuatorParams:
     enforce_budget: bool = False
 
     def __post_init__(self) -> None:
-        """
-        Reject non-physical values.
+        """Reject non-physical values.
 
         Raises:
             ValueError: If a time constant is not positive, the increment or
@@ -138,8 +135,7 @@ class ActuatorParams:
 
 
 def target_glide_body(released: ArrayLike, params: ActuatorParams) -> NDArray[np.float64]:
-    """
-    Glide vector the released risers drive toward, in body axes.
+    """Glide vector the released risers drive toward, in body axes.
 
     Args:
         released: Shape (N, 4) bool: riser A, B, C, D released.
@@ -162,8 +158,7 @@ def target_glide_body(released: ArrayLike, params: ActuatorParams) -> NDArray[np
 
 def apply_release_command(released: ArrayLike, command: ArrayLike, inputs_used: ArrayLike,
                           params: ActuatorParams) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
-    """
-    Apply a riser command: count new releases, refuse those over budget.
+    """Apply a riser command: count new releases, refuse those over budget.
 
     Args:
         released: Shape (N, 4) bool: current released flags [A, B, C, D].
@@ -190,8 +185,7 @@ def apply_release_command(released: ArrayLike, command: ArrayLike, inputs_used: 
 
 
 def inputs_remaining(inputs_used: ArrayLike, params: ActuatorParams) -> NDArray[np.int64]:
-    """
-    Releases left in the gas budget.
+    """Releases left in the gas budget.
 
     Args:
         inputs_used: Shape (N,) int: releases so far.
@@ -210,8 +204,7 @@ def inputs_remaining(inputs_used: ArrayLike, params: ActuatorParams) -> NDArray[
 
 def relax_response(response_body: ArrayLike, target_body: ArrayLike, elapsed_s: float,
                    params: ActuatorParams) -> NDArray[np.float64]:
-    """
-    First-order response after ``elapsed_s`` with a constant target (closed form).
+    """First-order response after ``elapsed_s`` with a constant target (closed form).
 
     Args:
         response_body: Shape (N, 2): current response glide vector, body axes [-].
@@ -232,8 +225,7 @@ def relax_response(response_body: ArrayLike, target_body: ArrayLike, elapsed_s: 
 
 def response_decay(active: ArrayLike, elapsed_s: float,
                    params: ActuatorParams) -> NDArray[np.float64]:
-    """
-    Per-drop decay factor of the response offset after ``elapsed_s``.
+    """Per-drop decay factor of the response offset after ``elapsed_s``.
 
     Args:
         active: Bool array, any shape: the target is non-zero.

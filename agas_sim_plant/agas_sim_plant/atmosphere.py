@@ -1,5 +1,4 @@
-"""
-ISA air density for the plant, from the ``ambiance`` package, made cheap.
+"""ISA air density for the plant, from the ``ambiance`` package, made cheap.
 
 The paper (Dellicker et al. 2001) takes the density for eqs. (16)-(19) from a
 standard atmosphere; its flight test had no measured density. We use the ICAO
@@ -70,8 +69,7 @@ def _geometric_from_geopotential_m(geopotential_m: NDArray[np.float64]) -> NDArr
 
 
 def _build_table() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """
-    Evaluate ambiance on the uniform geopotential grid.
+    """Evaluate ambiance on the uniform geopotential grid.
 
     ambiance starts each layer from a tabulated base pressure, so its density
     jumps by up to ~4e-6 relative at a layer boundary. Each cell is therefore
@@ -108,8 +106,7 @@ _INV_STEP_PER_M: float = 1.0 / _TABLE_STEP_M
 
 
 def air_density_kg_m3(altitude_msl_m: ArrayLike) -> NDArray[np.float64]:
-    """
-    ISA air density at a geometric altitude, by table interpolation.
+    """ISA air density at a geometric altitude, by table interpolation.
 
     Args:
         altitude_msl_m: Geometric altitude above mean sea level [m], any shape
@@ -134,8 +131,7 @@ def air_density_kg_m3(altitude_msl_m: ArrayLike) -> NDArray[np.float64]:
 
 
 def air_density_exact_kg_m3(altitude_msl_m: ArrayLike) -> NDArray[np.float64]:
-    """
-    ISA air density straight from ambiance (slow; for checks and one-off use).
+    """ISA air density straight from ambiance (slow; for checks and one-off use).
 
     Args:
         altitude_msl_m: Geometric altitude above mean sea level [m], any shape;

@@ -1,5 +1,4 @@
-"""
-Canopy parameter sets for the point-mass model: C-9 (flight tests) and G-12 (target).
+"""Canopy parameter sets for the point-mass model: C-9 (flight tests) and G-12 (target).
 
 Every number is sourced in a comment next to it. "Paper" is Dellicker, Benney &
 Brown, "Guidance and Control for Flat-Circular Parachutes", J. Aircraft 38(5),
@@ -71,8 +70,7 @@ GRAVITY_M_S2: float = 9.80665
 
 @dataclass(frozen=True)
 class CanopyParams:
-    """
-    Point-mass parameters of one canopy-and-load system.
+    """Point-mass parameters of one canopy-and-load system.
 
     Attributes:
         name: Short lower-case identifier (``'c9'``, ``'g12'``).
@@ -95,8 +93,7 @@ class CanopyParams:
     apparent_mass_factor: float = field(default=1.0, metadata={'min': 0.0, 'max': 10.0})
 
     def __post_init__(self) -> None:
-        """
-        Reject non-physical values.
+        """Reject non-physical values.
 
         Raises:
             ValueError: If a diameter, coefficient or mass is not positive and
@@ -138,8 +135,7 @@ class CanopyParams:
         return self.suspended_mass_kg * GRAVITY_M_S2
 
     def apparent_mass_kg(self, air_density_kg_m3: ArrayLike) -> NDArray[np.float64]:
-        """
-        Apparent mass terms of eqs. (3)-(4), made masses with the air density.
+        """Apparent mass terms of eqs. (3)-(4), made masses with the air density.
 
         Args:
             air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
@@ -156,8 +152,7 @@ class CanopyParams:
         return np.stack([0.5 * alpha33, 0.5 * alpha33, alpha33], axis=-1)
 
     def effective_mass_kg(self, air_density_kg_m3: ArrayLike) -> NDArray[np.float64]:
-        """
-        Diagonal of the mass matrix of eq. (16), m + alpha_ii.
+        """Diagonal of the mass matrix of eq. (16), m + alpha_ii.
 
         Args:
             air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
@@ -170,8 +165,7 @@ class CanopyParams:
 
     def steady_descent_speed_m_s(self, air_density_kg_m3: ArrayLike,
                                  glide_ratio: ArrayLike = 0.0) -> NDArray[np.float64]:
-        """
-        Steady descent speed in still air, with a control glide ratio.
+        """Steady descent speed in still air, with a control glide ratio.
 
         In steady state the drag balances the weight vertically and the control
         force ``m g gamma`` horizontally: ``k V_T w = m g`` and ``k V_T u = m g
@@ -225,8 +219,7 @@ CANOPIES: dict[str, CanopyParams] = {C9.name: C9, G12.name: G12}
 
 
 def get_canopy(name: str) -> CanopyParams:
-    """
-    Look a canopy parameter set up by name.
+    """Look a canopy parameter set up by name.
 
     Args:
         name: ``'c9'`` or ``'g12'`` (case-insensitive; ``'C-9'`` and ``'G-12'``
@@ -262,8 +255,7 @@ DEFAULT_PROFILE_DIAMETER_RATIO: float = 0.67
 
 
 def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
-    """
-    Build a canopy parameter set from the mapping of a canopy file.
+    """Build a canopy parameter set from the mapping of a canopy file.
 
     Keys: ``nominal_diameter_m`` (D0, required), ``suspended_mass_kg`` (all-up mass,
     required), and either ``drag_coefficient`` (C_D0 on S0) or a measured steady descent
@@ -354,8 +346,7 @@ def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
 
 
 def load_canopy_file(path: str | os.PathLike[str]) -> CanopyParams:
-    """
-    Read a canopy parameter file (YAML, or JSON, which YAML reads too).
+    """Read a canopy parameter file (YAML, or JSON, which YAML reads too).
 
     Raises:
         CanopyFileError: If the file cannot be read or parsed, or is malformed
@@ -378,8 +369,7 @@ def load_canopy_file(path: str | os.PathLike[str]) -> CanopyParams:
 
 
 def load_canopy(spec: str | os.PathLike[str]) -> CanopyParams:
-    """
-    Resolve a canopy given by name (``c9``, ``g12``) or by parameter file.
+    """Resolve a canopy given by name (``c9``, ``g12``) or by parameter file.
 
     Raises:
         ValueError: If it is neither a known name nor a readable, valid file (one line).

@@ -1,5 +1,4 @@
-"""
-3-DOF point-mass equations of motion (paper eqs. 5, 16-19), heading, RK4.
+"""3-DOF point-mass equations of motion (paper eqs. 5, 16-19), heading, RK4.
 
 Paper: Dellicker, Benney & Brown, J. Aircraft 38(5), 2001, "Dynamics Model".
 The canopy-and-load system is a point mass under drag and weight, with the
@@ -94,8 +93,7 @@ FloatArray = NDArray[np.float64]
 
 def draw_turn_rate_deg_s(rng: np.random.Generator, n: int, mean: float = 1.8,
                          sd: float = 1.0) -> FloatArray:
-    """
-    Draw each drop's constant turn rate (paper: normal, mean 1.8, sd 1.0 deg/s).
+    """Draw each drop's constant turn rate (paper: normal, mean 1.8, sd 1.0 deg/s).
 
     Args:
         rng: Source of the draw (one vectorized call).
@@ -112,8 +110,7 @@ def draw_turn_rate_deg_s(rng: np.random.Generator, n: int, mean: float = 1.8,
 
 def heading_at_deg(initial_heading_deg: ArrayLike, turn_rate_deg_s: ArrayLike,
                    t_s: ArrayLike) -> FloatArray:
-    """
-    Compass heading of riser A after a constant-rate turn.
+    """Compass heading of riser A after a constant-rate turn.
 
     Args:
         initial_heading_deg: Heading at t = 0 [deg, 0 = north, clockwise].
@@ -131,8 +128,7 @@ def heading_at_deg(initial_heading_deg: ArrayLike, turn_rate_deg_s: ArrayLike,
 
 
 def body_to_enu(vec_body: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
-    """
-    Rotate horizontal vectors from body axes (x forward, y right) to (east, north).
+    """Rotate horizontal vectors from body axes (x forward, y right) to (east, north).
 
     Args:
         vec_body: Shape (N, 2): (x, y) in body axes, x along riser A.
@@ -152,8 +148,7 @@ def body_to_enu(vec_body: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
 
 
 def enu_to_body(vec_enu: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
-    """
-    Rotate horizontal vectors from (east, north) to body axes (eq. 1, heading only).
+    """Rotate horizontal vectors from (east, north) to body axes (eq. 1, heading only).
 
     Args:
         vec_enu: Shape (N, 2): (east, north).
@@ -168,8 +163,7 @@ def enu_to_body(vec_enu: ArrayLike, heading_deg: ArrayLike) -> FloatArray:
 
 @dataclass(frozen=True)
 class PointMassConstants:
-    """
-    Canopy constants of the equations of motion, precomputed once.
+    """Canopy constants of the equations of motion, precomputed once.
 
     Attributes:
         mass_kg: m [kg].
@@ -198,8 +192,7 @@ def state_derivative(state: FloatArray, air_density_kg_m3: FloatArray,
                      wind_east_m_s: FloatArray, wind_north_m_s: FloatArray,
                      glide_east: FloatArray | float, glide_north: FloatArray | float,
                      constants: PointMassConstants) -> FloatArray:
-    """
-    Time derivative of the point-mass state (eqs. 5, 16, 19).
+    """Time derivative of the point-mass state (eqs. 5, 16, 19).
 
     Args:
         state: Shape (6, N): rows east, north, up position [m] (up = height
@@ -235,8 +228,7 @@ def state_derivative(state: FloatArray, air_density_kg_m3: FloatArray,
 def acceleration_enu_m_s2(vel_enu_m_s: ArrayLike, wind_enu_m_s: ArrayLike,
                           air_density_kg_m3: ArrayLike, glide_enu: ArrayLike,
                           canopy: CanopyParams) -> FloatArray:
-    """
-    Ground-frame acceleration of eq. (19) for drops in row layout.
+    """Ground-frame acceleration of eq. (19) for drops in row layout.
 
     Args:
         vel_enu_m_s: Shape (N, 3): ground velocity (east, north, up) [m/s].
@@ -262,8 +254,7 @@ def acceleration_enu_m_s2(vel_enu_m_s: ArrayLike, wind_enu_m_s: ArrayLike,
 
 def rk4_step(state: FloatArray, dt_s: float,
              derivative: Callable[[FloatArray, int], FloatArray]) -> FloatArray:
-    """
-    One classical fourth-order Runge-Kutta step.
+    """One classical fourth-order Runge-Kutta step.
 
     Args:
         state: Shape (6, N) state at the start of the step (see

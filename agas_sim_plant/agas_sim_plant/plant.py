@@ -1,5 +1,4 @@
-"""
-The batch plant: N drops stepped together under a held riser command.
+"""The batch plant: N drops stepped together under a held riser command.
 
 Every drop is a row; the Monte Carlo engine, the plant node and the planner all
 use :class:`Plant`, so a trajectory planned in a wind and an uncontrolled drop
@@ -53,8 +52,7 @@ _DENSITY = (atmosphere._DENSITY_TABLE_KG_M3, atmosphere._DENSITY_SLOPE_KG_M3,
 
 @dataclass
 class PlantState:
-    """
-    Truth state of N drops (copies; changing them does not change the plant).
+    """Truth state of N drops (copies; changing them does not change the plant).
 
     Attributes:
         pos_enu_m: Shape (N, 3): position (east, north, up) [m] in the target's
@@ -100,8 +98,7 @@ def _as_rows(value: ArrayLike, n: int, width: int | None, name: str) -> FloatArr
 
 
 class Plant:
-    """
-    N drops of one canopy type stepped together (3-DOF, RK4, fixed step).
+    """N drops of one canopy type stepped together (3-DOF, RK4, fixed step).
 
     Args:
         canopy: Canopy parameter set (shared by all drops).
@@ -234,8 +231,7 @@ class Plant:
     # ------------------------------------------------------------------ stepping
 
     def steps_in(self, duration_s: float) -> int:
-        """
-        Return the number of plant steps in ``duration_s``.
+        """Return the number of plant steps in ``duration_s``.
 
         Args:
             duration_s: Duration [s], >= 0, a whole multiple of ``dt_s``.
@@ -255,8 +251,7 @@ class Plant:
         return n_steps
 
     def step(self, released_cmd: ArrayLike, duration_s: float) -> None:
-        """
-        Advance every drop still flying by ``duration_s``, holding the command.
+        """Advance every drop still flying by ``duration_s``, holding the command.
 
         Args:
             released_cmd: Shape (N, 4) bool (or (4,) for all drops): risers
@@ -274,8 +269,7 @@ class Plant:
 
     def fly_to_ground(self, released_cmd: ArrayLike, chunk_steps: int = 2000
                       ) -> list[FloatArray]:
-        """
-        Step every drop until it lands, holding the command, and return its positions.
+        """Step every drop until it lands, holding the command, and return its positions.
 
         Args:
             released_cmd: Riser command, as for :meth:`step`, held to the ground.
@@ -297,8 +291,7 @@ class Plant:
 
     def _advance(self, released_cmd: ArrayLike, n_steps: int,
                  trace_rows: int = 0) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.int64]]:
-        """
-        Advance ``n_steps`` plant steps (the one stepping loop of the package).
+        """Advance ``n_steps`` plant steps (the one stepping loop of the package).
 
         The steps run in compiled code (:mod:`agas_sim_plant.stepping`), with the
         heading's sines and cosines at every RK4 stage time computed here by numpy.

@@ -1,5 +1,4 @@
-"""
-The plant's stepping loop, compiled: RK4 steps of N drops with landing, in one call.
+"""The plant's stepping loop, compiled: RK4 steps of N drops with landing, in one call.
 
 :meth:`agas_sim_plant.plant.Plant._advance` hands its arrays to :func:`advance_drops`,
 which runs the whole stretch of steps of every drop in compiled code (numba, no
@@ -200,8 +199,7 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
                   constants: tuple[float, float, float, float], dt_s: float, steps0: int,
                   n_steps: int, trace: FloatArray
                   ) -> tuple[NDArray[np.int64], NDArray[np.bool_], FloatArray]:
-    """
-    Step M drops ``n_steps`` RK4 steps, each until it lands (in place).
+    """Step M drops ``n_steps`` RK4 steps, each until it lands (in place).
 
     Args:
         state: Shape (6, M), C-contiguous: state of each drop (``dynamics``),

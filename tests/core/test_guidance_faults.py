@@ -1,5 +1,4 @@
-"""
-Guidance on real sensor data: data checks, fault bits, restart safety.
+"""Guidance on real sensor data: data checks, fault bits, restart safety.
 
 Facts checked: bad data never releases a riser and names its fault; the first good data
 afterwards is usable again and the fault clears by itself; a single outlier never moves
@@ -556,8 +555,7 @@ def same_state(a: GuidanceState, b: GuidanceState) -> bool:
                                     GuidanceParams(budget_inputs=12, enforce_budget=True)],
                          ids=['budget not enforced', 'budget of 12 enforced'])
 def test_faults_end_to_end(params: GuidanceParams) -> None:
-    """
-    Faults injected into a straight-line descent change the commands only where they must.
+    """Faults injected into a straight-line descent change the commands only where they must.
 
     The claim, precisely.  (1) On every faulty step nothing is released, the input count
     and the mode are NO_FIX.  (2) The command at a step is a function of the fix, the
@@ -607,8 +605,7 @@ def gas_spent(commands: np.ndarray) -> int:
 
 
 def test_restart_from_checkpoint_spends_no_gas_twice(tmp_path: Path) -> None:
-    """
-    A node killed mid-descent and restarted from its checkpoint decides as if never killed.
+    """A node killed mid-descent and restarted from its checkpoint decides as if never killed.
 
     The gas spent is counted from the published commands (the actuators hold the last one
     across the restart).  Restarting from the initial state instead forgets the inputs

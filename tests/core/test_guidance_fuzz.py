@@ -1,5 +1,4 @@
-"""
-Fuzzing of the guidance core on garbage sensor data and plans.
+"""Fuzzing of the guidance core on garbage sensor data and plans.
 
 Random fixes (NaN, inf, huge and out-of-range values included), statuses, stamps,
 headings and plans (valid random plans and garbage dictionaries) go through FixCheck,

@@ -1,5 +1,4 @@
-"""
-Guidance law of Dellicker, Benney & Brown (J. Aircraft 38(5), 2001), eqs. (1)-(2), Fig. 6.
+"""Guidance law of Dellicker, Benney & Brown (J. Aircraft 38(5), 2001), eqs. (1)-(2), Fig. 6.
 
 Frames (ARCHITECTURE.md): error = fix - plan in ENU (east, north); body x forward along
 riser A, y to the right (riser B); heading = compass heading of body x (0 = north,

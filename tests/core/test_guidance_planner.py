@@ -1,5 +1,4 @@
-"""
-Planner, CARP and plan interpolation (Dellicker et al., J. Aircraft 38(5), 2001, Fig. 6).
+"""Planner, CARP and plan interpolation (Dellicker et al., J. Aircraft 38(5), 2001, Fig. 6).
 
 The paper compares the GPS position "at the system's current altitude, to the planned
 trajectory", planned from the best wind forecast "using the same equations of motion
@@ -194,8 +193,7 @@ def test_resample_onto_altitude_grid() -> None:
 
 
 def test_make_plan_places_carp_upwind(monkeypatch: pytest.MonkeyPatch) -> None:
-    """
-    CARP = target - landing point of the flight from (0, 0); plan ends on the target.
+    """CARP = target - landing point of the flight from (0, 0); plan ends on the target.
 
     Uses a stand-in for the plant (constant 7.6 m/s descent, 5 m/s wind to the east), so
     the CARP is known in closed form: the flight drifts 5 * h / 7.6 m east.
@@ -254,8 +252,7 @@ def test_make_plan_places_carp_upwind(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.mark.parametrize(('heading_deg', 'turn_rate_deg_s'), [(0.0, 0.0), (37.0, 1.8)])
 def test_uncontrolled_drop_from_carp_lands_on_target(heading_deg: float,
                                                      turn_rate_deg_s: float) -> None:
-    """
-    Fly the forecast-wind drop from the CARP with the plant (no risers): it hits the target.
+    """Fly the forecast-wind drop from the CARP with the plant (no risers): it hits the target.
 
     The plan is integrated "using the same equations of motion used in the dynamics model"
     (paper, System Modeling), so an uncontrolled drop released at the CARP in the forecast

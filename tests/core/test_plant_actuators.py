@@ -25,8 +25,7 @@ ONLY_A = [True, False, False, False]
 
 def _glide_history(command_on: list[bool], hold_s: float, after_s: float,
                    heading_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """
-    Fly a C-9 in still air from 1200 m AGL over sea level, holding a command then none.
+    """Fly a C-9 in still air from 1200 m AGL over sea level, holding a command then none.
 
     Returns:
         ``(t_s, glide_ratio, horizontal ground velocity (M, 2))``, sampled every step.
@@ -45,8 +44,7 @@ def _glide_history(command_on: list[bool], hold_s: float, after_s: float,
 
 
 def test_single_input_step_response_fig15() -> None:
-    """
-    Fig. 15: one input raises the glide ratio by ~0.5 (0.5 -> 1.0), time constant 4-5 s.
+    """Fig. 15: one input raises the glide ratio by ~0.5 (0.5 -> 1.0), time constant 4-5 s.
 
     The system returns to trim about 5 s after the input is removed.
     The trim glide (0.4-0.5, no fixed direction) is not modelled, so the simulated
@@ -74,8 +72,7 @@ def test_two_inputs_give_no_more_than_one_fig16() -> None:
 @pytest.mark.parametrize('heading_deg', [0.0, 90.0, 200.0, 315.0])
 @pytest.mark.parametrize('riser', [0, 1, 2, 3])
 def test_drive_is_opposite_the_released_riser(riser: int, heading_deg: float) -> None:
-    """
-    Paper (PMA section): releasing a riser drives the canopy opposite to it.
+    """Paper (PMA section): releasing a riser drives the canopy opposite to it.
 
     Risers A, B, C, D are front, right, back, left in body axes, rotated by the heading
     (eq. 1).
@@ -89,8 +86,7 @@ def test_drive_is_opposite_the_released_riser(riser: int, heading_deg: float) ->
 
 
 def test_target_glide_vectors() -> None:
-    """
-    Target = -increment x unit(sum of released riser directions).
+    """Target = -increment x unit(sum of released riser directions).
 
     Times the gain for two adjacent risers; zero for none, for opposite risers, for all four.
     """
@@ -145,8 +141,7 @@ def test_budget_refuses_releases_in_riser_order() -> None:
 
 @pytest.mark.parametrize('enforce', [True, False])
 def test_budget_on_the_plant(enforce: bool) -> None:
-    """
-    REFERENCE.md: the paper's max of 33 inputs exceeds the 25-input gas; run both ways.
+    """REFERENCE.md: the paper's max of 33 inputs exceeds the 25-input gas; run both ways.
 
     Enforced: never above 25; not enforced: a busy controller goes beyond.
     """

@@ -25,8 +25,7 @@ STILL_AIR = WindProfile(np.array([0.0, 5000.0]), np.zeros((1, 2, 2)))
 
 
 def _sheared_wind() -> WindProfile:
-    """
-    Make a strongly sheared and veering wind on a 25-m grid.
+    """Make a strongly sheared and veering wind on a 25-m grid.
 
     2 m/s from the south at the ground to 14 m/s from the west at 1000 m, plus random
     structure.
@@ -43,8 +42,7 @@ def _sheared_wind() -> WindProfile:
 
 
 def test_c9_descent_rate_25_ft_s_at_1000_m_msl() -> None:
-    """
-    Paper: C-9 descent rate about 25 ft/s (7.6 m/s), stated at 1000 m MSL (ISA), +-0.2 m/s.
+    """Paper: C-9 descent rate about 25 ft/s (7.6 m/s), stated at 1000 m MSL (ISA), +-0.2 m/s.
 
     At sea level it is slower by the square root of the density ratio.
     """
@@ -66,8 +64,7 @@ def test_c9_simulated_descent_matches_steady_rate() -> None:
 
 
 def test_g12_descent_rate_is_sensible() -> None:
-    """
-    G-12 with 2200 lb (1000 kg): a cargo canopy's 8-9 m/s at sea level.
+    """G-12 with 2200 lb (1000 kg): a cargo canopy's 8-9 m/s at sea level.
 
     Faster than the C-9 (higher wing loading: 3.35 kg/m^2 against 2.40).
     """
@@ -78,8 +75,7 @@ def test_g12_descent_rate_is_sensible() -> None:
 
 
 def test_apparent_mass_eq3_eq4() -> None:
-    """
-    Eqs. (3)-(4): alpha33 = rho (4/3) pi (Dp/2)^3, alpha11 = alpha22 = alpha33 / 2.
+    """Eqs. (3)-(4): alpha33 = rho (4/3) pi (Dp/2)^3, alpha11 = alpha22 = alpha33 / 2.
 
     The printed volume times the density; C-9 at sea level: about 120 kg (REFERENCE.md).
     """
@@ -97,8 +93,7 @@ def test_apparent_mass_eq3_eq4() -> None:
 
 
 def test_apparent_mass_sets_the_transient_not_the_steady_state() -> None:
-    """
-    Eq. (16): the mass matrix divides the force; the steady state is unchanged.
+    """Eq. (16): the mass matrix divides the force; the steady state is unchanged.
 
     A larger alpha slows the approach to the same steady descent (horizontal lag
     (m + alpha11) v / (m g)).
@@ -128,8 +123,7 @@ def test_get_canopy_names() -> None:
 
 
 def test_steady_glide_ratio_from_control_force() -> None:
-    """
-    Eq. (19) with F = m g g: steady horizontal airspeed = |g| x descent speed.
+    """Eq. (19) with F = m g g: steady horizontal airspeed = |g| x descent speed.
 
     The descent slows to w0 (1 + |g|^2)^(-1/4) (paper: ~12 ft/s of drive against ~25 ft/s).
     """
@@ -144,8 +138,7 @@ def test_steady_glide_ratio_from_control_force() -> None:
 
 
 def test_drift_with_a_uniform_wind() -> None:
-    """
-    Eq. (5): in a uniform wind an uncontrolled canopy drifts with the air mass.
+    """Eq. (5): in a uniform wind an uncontrolled canopy drifts with the air mass.
 
     It lands displaced by wind x time from the still-air landing.
     """
@@ -191,8 +184,7 @@ def test_turn_rate_draw_and_heading() -> None:
 
 @pytest.mark.parametrize('controlled', [False, True])
 def test_halving_dt_moves_landing_less_than_0_1_m(controlled: bool) -> None:
-    """
-    RK4 at dt = 0.05 s (ARCHITECTURE.md): halving dt moves the landing by < 0.1 m.
+    """RK4 at dt = 0.05 s (ARCHITECTURE.md): halving dt moves the landing by < 0.1 m.
 
     A C-9 drop from 1000 m in a sheared wind, with or without riser inputs.
     """
@@ -220,8 +212,7 @@ def _batch_setup(n: int) -> tuple[WindProfile, np.ndarray, np.ndarray, np.ndarra
 
 
 def test_batch_equals_one_at_a_time_exactly() -> None:
-    """
-    N drops stepped together equal the same drops stepped alone, bit for bit.
+    """N drops stepped together equal the same drops stepped alone, bit for bit.
 
     Every operation is element-wise per drop; the drops land at different steps.
     """
@@ -276,8 +267,7 @@ def test_step_splitting_does_not_change_the_result() -> None:
 
 
 def test_landing_is_interpolated_and_frozen() -> None:
-    """
-    ARCHITECTURE.md: the step crossing altitude 0 is interpolated linearly to the ground.
+    """ARCHITECTURE.md: the step crossing altitude 0 is interpolated linearly to the ground.
 
     The drop then stays put and ignores commands.
     """

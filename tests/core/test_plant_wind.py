@@ -255,8 +255,7 @@ def test_forecast_error_has_the_stated_rms_growing_with_age(params: WindModelPar
 
 
 def test_half_hour_forecast_differs_by_about_4_m_s_over_1000_m() -> None:
-    """
-    De Lassat de Pressigny et al. (AIAA 2007-2532): 30 min apart, ~4 m/s over 1000 m.
+    """De Lassat de Pressigny et al. (AIAA 2007-2532): 30 min apart, ~4 m/s over 1000 m.
 
     Median over drops of the worst vector error within 0-1000 m AGL of a 30-min-old forecast.
     """

@@ -1,5 +1,4 @@
-"""
-Guidance laws: interface, registry by name, and the shipped laws.
+"""Guidance laws: interface, registry by name, and the shipped laws.
 
 The interface is :mod:`.base`, the registry :mod:`.registry`; the shipped laws are
 ``paper``, ``none``, ``wind_ipp`` and ``wind_hold``.

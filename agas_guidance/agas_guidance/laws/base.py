@@ -1,5 +1,4 @@
-"""
-The guidance-law interface: a pure, vectorized map from what the sensors say to risers.
+"""The guidance-law interface: a pure, vectorized map from what the sensors say to risers.
 
 A law is an object with a name, a frozen parameter dataclass and four pure functions
 (no ROS, no I/O, one row per drop, N drops per call)::
@@ -58,8 +57,7 @@ class LawError(ValueError):
 
 @dataclass(frozen=True)
 class Observation:
-    """
-    What the sensors say at one decision, N drops (the law's only view of the world).
+    """What the sensors say at one decision, N drops (the law's only view of the world).
 
     Attributes:
         fix_enu_m: (N, 3) GPS fix in the plan's ENU frame (east, north, height above the target
@@ -182,8 +180,7 @@ def count_inputs(previous: BoolArray, command: BoolArray, inputs_used: ArrayLike
 
 
 def _convert(law_name: str, key: str, value: Any, default: Any) -> Any:
-    """
-    Convert one parameter value to the type of its default.
+    """Convert one parameter value to the type of its default.
 
     The value is a string from the command line or a value; LawError names the key and
     the value otherwise.

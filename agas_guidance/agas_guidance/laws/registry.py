@@ -54,8 +54,7 @@ def _agas_version() -> str:
 
 @functools.lru_cache(maxsize=1)
 def _entry_points() -> dict[str, metadata.EntryPoint]:
-    """
-    Return the group's entry points by name.
+    """Return the group's entry points by name.
 
     Read once per process: scanning every installed distribution takes a noticeable
     part of a second.

@@ -1,5 +1,4 @@
-"""
-Predicted-impact-point guidance that holds a riser while it pays (name ``wind_hold``).
+"""Predicted-impact-point guidance that holds a riser while it pays (name ``wind_hold``).
 
 The gas pays for a *release*, not for the time a riser is held: holding a released riser
 costs nothing more.  The paper's law and ``wind_ipp`` choose the risers afresh at every
@@ -167,8 +166,7 @@ class WindHoldState(WindIppState):
 def swept_alignment(miss_en_m: FloatArray, heading_deg: FloatArray,
                     turn_rate_deg_s: FloatArray, horizon_s: FloatArray
                     ) -> tuple[FloatArray, FloatArray]:
-    """
-    Return ``(cos_now, swept)`` of each riser's drive to the wanted direction, (N, 4).
+    """Return ``(cos_now, swept)`` of each riser's drive to the wanted direction, (N, 4).
 
     The wanted direction is ``-miss``; a riser drives opposite to itself.  ``swept`` is
     the mean cosine over ``horizon_s`` while the canopy turns at ``turn_rate_deg_s``

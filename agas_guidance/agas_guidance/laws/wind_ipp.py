@@ -1,5 +1,4 @@
-"""
-Wind-estimating predicted-impact-point guidance (name ``wind_ipp``).
+"""Wind-estimating predicted-impact-point guidance (name ``wind_ipp``).
 
 The paper's law tracks the planned trajectory, which was computed with the forecast
 wind; when the forecast is old the canopy spends its gas fighting the difference all the
@@ -188,8 +187,7 @@ class WindIppState:
 
 
 def _plan_value_at(plan: Plan, altitude_m: FloatArray, values: FloatArray) -> FloatArray:
-    """
-    Interpolate a plan array (N, M) linearly in altitude, row-wise.
+    """Interpolate a plan array (N, M) linearly in altitude, row-wise.
 
     As the plan's own :meth:`~agas_guidance.planner.Plan.position_at_altitude_en_m`.
     """
@@ -205,8 +203,7 @@ def _plan_value_at(plan: Plan, altitude_m: FloatArray, values: FloatArray) -> Fl
 
 
 def glide_target_body(released: BoolArray, params: WindEstimatorParams) -> FloatArray:
-    """
-    Return the modelled steady glide vector (body axes, glide ratio) of a riser command.
+    """Return the modelled steady glide vector (body axes, glide ratio) of a riser command.
 
     Opposite to the released risers, ``glide_increment`` for one, times
     ``two_riser_gain`` for two.
@@ -266,8 +263,7 @@ class Estimate:
 def estimate(state: WindIppState, obs: Observation, plan: Plan,
              params: WindEstimatorParams, gains: tuple[FloatArray, FloatArray] | None = None
              ) -> Estimate:
-    """
-    Run steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
+    """Run steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
 
     ``state`` needs the fields ``released``, ``initialized``, ``t_last_s``, ``pos_en_m``,
     ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.  ``gains``, if given, are

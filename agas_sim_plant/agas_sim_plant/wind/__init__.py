@@ -1,5 +1,4 @@
-"""
-Wind profiles: the look-up table of wind against altitude, sounding files, Monte Carlo winds.
+"""Wind profiles: the look-up table of wind against altitude, sounding files, Monte Carlo winds.
 
 The paper (Dellicker et al. 2001) flies "multiple wind profiles ... using a
 look-up table based on the current system altitude"; the planned trajectory

@@ -1,5 +1,4 @@
-"""
-Monte Carlo winds: the "actual" profiles a drop flies and the forecasts a planner had.
+"""Monte Carlo winds: the "actual" profiles a drop flies and the forecasts a planner had.
 
 :func:`random_profiles` draws plausible "actual" profiles and
 :func:`forecast_from_actual` the forecast a planner would have had, an error
@@ -24,8 +23,7 @@ __all__ = ['WindModelParams', 'forecast_error_rms_m_s', 'forecast_from_actual',
 
 @dataclass(frozen=True)
 class WindModelParams:
-    """
-    Magnitudes of the Monte Carlo wind model, each with what it rests on.
+    """Magnitudes of the Monte Carlo wind model, each with what it rests on.
 
     "Actual" profile of one drop (heights h AGL)::
 
@@ -120,8 +118,7 @@ class WindModelParams:
                                                 metadata={'min': 1.0, 'max': 100000.0})
 
     def __post_init__(self) -> None:
-        """
-        Reject values the generators cannot use.
+        """Reject values the generators cannot use.
 
         Raises:
             ValueError: If a value is not finite, a length or the reference height is
@@ -156,8 +153,7 @@ class WindModelParams:
 
 def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
                                  correlation_m: float) -> FloatArray:
-    """
-    Unit-variance exponentially correlated process along altitude.
+    """Unit-variance exponentially correlated process along altitude.
 
     Args:
         white: Shape (N, K, C): independent standard normal draws.
@@ -181,8 +177,7 @@ def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
 
 def random_profiles(rng: np.random.Generator, n: int, altitude_m: ArrayLike | None = None,
                     params: WindModelParams = WindModelParams()) -> WindProfile:
-    """
-    Draw N plausible "actual" wind profiles.
+    """Draw N plausible "actual" wind profiles.
 
     Draws, in this order, one vectorized call each: the 10-m speed (n,), the
     surface direction-from (n,), the veer (n,), the perturbation (n, K, 2).
@@ -227,8 +222,7 @@ def random_profiles(rng: np.random.Generator, n: int, altitude_m: ArrayLike | No
 
 def forecast_error_rms_m_s(forecast_age_h: ArrayLike,
                            params: WindModelParams = WindModelParams()) -> FloatArray:
-    """
-    Vector RMS of the forecast error against forecast age.
+    """Vector RMS of the forecast error against forecast age.
 
     Args:
         forecast_age_h: Age of the forecast at the drop [h], any shape.
@@ -246,8 +240,7 @@ def forecast_error_rms_m_s(forecast_age_h: ArrayLike,
 def forecast_from_actual(rng: np.random.Generator, actual: WindProfile,
                          forecast_age_h: ArrayLike,
                          params: WindModelParams = WindModelParams()) -> WindProfile:
-    """
-    Draw the forecast a planner would have had for each actual profile.
+    """Draw the forecast a planner would have had for each actual profile.
 
     forecast = actual + error, the error per component a Gauss-Markov process
     along altitude (correlation length ``params.forecast_error_correlation_m``)

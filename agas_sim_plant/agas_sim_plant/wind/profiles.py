@@ -1,5 +1,4 @@
-"""
-The wind profile: wind against altitude for N drops, looked up by the plant and the planner.
+"""The wind profile: wind against altitude for N drops, looked up by the plant and the planner.
 
 Conventions
 -----------
@@ -26,8 +25,7 @@ FloatArray = NDArray[np.float64]
 
 def wind_enu_from_speed_direction(speed_m_s: ArrayLike,
                                   direction_from_deg: ArrayLike) -> FloatArray:
-    """
-    Wind-to ENU vector from a meteorological speed and direction-from.
+    """Wind-to ENU vector from a meteorological speed and direction-from.
 
     Args:
         speed_m_s: Wind speed [m/s], any shape ``S``.
@@ -44,8 +42,7 @@ def wind_enu_from_speed_direction(speed_m_s: ArrayLike,
 
 
 def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """
-    Meteorological speed and direction-from of wind-to ENU vectors.
+    """Meteorological speed and direction-from of wind-to ENU vectors.
 
     Args:
         wind_enu_m_s: Shape ``S + (2,)``, (east, north) wind-to velocity [m/s].
@@ -65,8 +62,7 @@ def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArr
 
 @dataclass(frozen=True, eq=False)
 class WindProfile:
-    """
-    Wind against altitude for N drops on a common altitude grid.
+    """Wind against altitude for N drops on a common altitude grid.
 
     Both arrays are stored as read-only float64 copies. Between levels the
     wind is interpolated linearly; outside the grid it is held at the end
@@ -90,8 +86,7 @@ class WindProfile:
     _row_base: NDArray[np.intp] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        """
-        Validate and freeze the arrays, and precompute per-segment slopes.
+        """Validate and freeze the arrays, and precompute per-segment slopes.
 
         Raises:
             ValueError: On a wrong shape, fewer than 2 levels, non-increasing
@@ -143,8 +138,7 @@ class WindProfile:
 
     def components_at(self, altitude_m: ArrayLike,
                       rows: NDArray[np.intp] | None = None) -> tuple[FloatArray, FloatArray]:
-        """
-        Interpolated wind components, the plant's hot path.
+        """Interpolated wind components, the plant's hot path.
 
         Args:
             altitude_m: Shape (M,): height above ground level [m] of each query.
@@ -173,8 +167,7 @@ class WindProfile:
 
     def _lookup(self, h: FloatArray,
                 row_base: NDArray[np.intp] | int) -> tuple[FloatArray, FloatArray]:
-        """
-        Interpolate at heights ``h`` in the rows starting at flat index ``row_base``.
+        """Interpolate at heights ``h`` in the rows starting at flat index ``row_base``.
 
         Args:
             h: Shape (M,): heights above ground level [m].
@@ -200,8 +193,7 @@ class WindProfile:
         return east, north
 
     def at(self, altitude_m: ArrayLike) -> FloatArray:
-        """
-        Wind at one altitude per drop, linearly interpolated.
+        """Wind at one altitude per drop, linearly interpolated.
 
         Args:
             altitude_m: Shape (N,): height above ground level [m] of each drop
@@ -217,8 +209,7 @@ class WindProfile:
         return np.stack([east, north], axis=-1)
 
     def row(self, i: int) -> WindProfile:
-        """
-        Profile of drop ``i`` alone (N = 1).
+        """Profile of drop ``i`` alone (N = 1).
 
         Args:
             i: Row index (negative indices count from the end).
@@ -235,8 +226,7 @@ class WindProfile:
 
     @classmethod
     def stack(cls, profiles: Sequence[WindProfile]) -> WindProfile:
-        """
-        Concatenate profiles on the same altitude grid into one N-row profile.
+        """Concatenate profiles on the same altitude grid into one N-row profile.
 
         Args:
             profiles: Non-empty sequence of profiles sharing ``altitude_m``

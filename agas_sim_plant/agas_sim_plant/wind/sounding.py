@@ -1,5 +1,4 @@
-"""
-Sounding files: a wind profile on file, as a forecast gives it.
+"""Sounding files: a wind profile on file, as a forecast gives it.
 
 Plain text, one level per line::
 
@@ -57,8 +56,7 @@ _COMPONENT_TOLERANCE_M_S = 1e-6
 
 
 def load_sounding(path: str | Path) -> WindProfile:
-    """
-    Read a sounding file (format in the module docstring).
+    """Read a sounding file (format in the module docstring).
 
     Args:
         path: File to read.
@@ -152,8 +150,7 @@ def load_sounding(path: str | Path) -> WindProfile:
 
 def write_sounding(path: str | Path, profile: WindProfile, row: int = 0,
                    comment: str = '') -> None:
-    """
-    Write one row of a profile as a sounding file (5-column form).
+    """Write one row of a profile as a sounding file (5-column form).
 
     Args:
         path: File to (over)write.

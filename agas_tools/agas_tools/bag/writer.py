@@ -81,7 +81,6 @@ DEFAULT_FLUSH_PERIOD_S = 0.5
 """Longest time a received message waits in memory before it reaches the file, s."""
 
 
-
 def _duration_dict(duration: Any) -> dict[str, int]:
     nanoseconds = int(getattr(duration, 'nanoseconds', duration))
     return {'sec': nanoseconds // NS_PER_S, 'nsec': nanoseconds % NS_PER_S}
