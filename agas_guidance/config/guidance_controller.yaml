@@ -1,8 +1,11 @@
 # Defaults of the guidance_controller node (GuidanceControllerNode, agas_guidance.guidance_node).
-# The law is the paper's unless `law` names another; the cone values are the paper's (600 ft / 60 ft cone, 30 ft deadband, 0.3 threshold,
-# 25 inputs). Read once at start-up (read-only). The SITL graph sets lockstep: true and
-# sensor_qos: reliable; the hardware profile (agas fly, agas_tools/HARDWARE.md) keeps
-# lockstep: false and sets the driver topics, the expected target and the checkpoint.
+# The law is the paper's unless `law` names another; the cone values are the paper's (600 ft /
+# 60 ft cone, 30 ft deadband, 0.3 threshold, 25 inputs). Each value is a copy of the default in
+# code (GuidanceNodeConfig, which takes them from GuidanceParams, DataCheckParams and
+# FlightPhaseParams): tests/graph/test_node_config.py fails when one differs. Read once at
+# start-up (read-only). The SITL graph sets lockstep: true and sensor_qos: reliable; the
+# hardware profile (agas fly, agas_tools/HARDWARE.md) keeps lockstep: false and sets the driver
+# topics, the expected target and the checkpoint.
 /**:
   ros__parameters:
     lockstep: false              # pair fix and heading by stamp (simulation)
