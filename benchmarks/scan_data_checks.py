@@ -5,7 +5,7 @@ engine lands only if the checks refuse no clean fix. This flies N drops of
 ``draw_scenario(1..N)`` with the batch engine, feeds every recorded fix (with the
 covariance the GPS emulator publishes, SA on or off) through ``FixCheck`` as a GUIDING
 drop, and prints the drops with a refused fix (stamp-order refusals of the recorder's
-padding after touchdown aside). Measured (issue 16): 0 of 600.
+padding after touchdown aside). Expected: 0 of 600.
 
     python benchmarks/scan_data_checks.py 600
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import sys
 
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios, simulate_drops
 from agas_guidance.data_checks import Fault, FixCheck
 from agas_guidance.scenario import draw_scenario
 from agas_sensors.geodesy import GeoOrigin
@@ -26,7 +26,7 @@ COVARIANCE_DIAGONAL_KNOWN = 2
 def main(n: int) -> int:
     scenarios = [draw_scenario(seed) for seed in range(1, n + 1)]
     plans = plan_scenarios(scenarios)
-    result = fly(scenarios, plan=plans, record_tracks=n)
+    result = simulate_drops(scenarios, plan=plans, record_tracks=n)
     origin = GeoOrigin()
     refused: dict[int, list[tuple[int, str]]] = {}
     for i, scenario in enumerate(scenarios):

@@ -48,13 +48,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime, timezone
+import functools
 import importlib
 import json
 from pathlib import Path
 import struct
 import sys
 import time
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 from agas_common.conventions import (
     NAMESPACE,
@@ -69,6 +70,7 @@ from agas_common.conventions import (
     TOPIC_TRUTH,
     TOPIC_VIS_MARKERS,
 )
+from agas_common.exit_codes import EXIT_FAILED, EXIT_OK, EXIT_USAGE
 from agas_common.node_support import ns_to_stamp, STOP_POLL_S, StopSignals
 from agas_msgs.msg import PlantState
 from agas_tools.bag import (
@@ -421,11 +423,8 @@ class BagRecorderNode(Node):
 
     # -- subscriptions -----------------------------------------------------------------
     def _subscribe(self, topic: _Topic) -> None:
-        callback: Callable[[bytes], None]
-        if topic.relative == TOPIC_CLOCK:
-            callback = lambda data, t=topic: self._on_clock(t, data)  # noqa: E731
-        else:
-            callback = lambda data, t=topic: self._on_message(t, data)  # noqa: E731
+        handler = self._on_clock if topic.relative == TOPIC_CLOCK else self._on_message
+        callback = functools.partial(handler, topic)
         topic.subscription = self.create_subscription(
             topic.message_class, topic.name, callback, topic.qos, raw=True)
 
@@ -584,7 +583,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:
         print(f'bag_recorder: bad arguments: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     with StopSignals() as stop:  # a stop signal never lands inside a message take
         return _record(stop)
 
@@ -627,7 +626,7 @@ def _record(stop: StopSignals) -> int:
     except RecorderError as exc:
         print(f'bag_recorder: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_USAGE
     executor = recording_executor(node)
     executor.add_node(node)
     try:
@@ -639,10 +638,10 @@ def _record(stop: StopSignals) -> int:
         pass
     except RecorderError as exc:
         print(f'bag_recorder: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except OSError as exc:
         print(f'bag_recorder: writing {node.config.output} failed: {exc}', file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     finally:
         executor.shutdown()
         try:
@@ -651,7 +650,7 @@ def _record(stop: StopSignals) -> int:
             print(f'bag_recorder: closing {node.config.output} failed: {exc}',
                   file=sys.stderr)
         rclpy.try_shutdown()
-    return 0
+    return EXIT_OK
 
 
 if __name__ == '__main__':
