@@ -314,13 +314,21 @@ def stop_fly(fly: ManagedProcess, sig: int = signal.SIGINT) -> int:
 
 
 def check_fault_run(form: str, drop: Drop, decisions: list[Decision],
-                    sent: list[dict[str, Any]], log: list[str]) -> list[int]:
+                    sent: list[dict[str, Any]], log: list[str]) -> tuple[list[int], list[int]]:
     """Assert the fault rules on one guidance's decisions; return the steps compared.
 
     Every good step whose guidance state (control on, released risers, inputs used) equals
     the graph's state before that step is compared, and its heading and command must equal
     the graph's; before the gap (the one fault meant to change the state) every good step
     must have the graph's state.
+
+    On hardware a fix is decided with the latest heading. The driver sends step k's
+    heading, its fix 40 ms later and step k + 1's heading 60 ms after that: on a loaded
+    machine the guidance may take the fix after that next heading, or before its own
+    heading (two topics, two writers: DDS does not order them). Such a step must carry
+    step k - 1's or k + 1's heading; it is not compared, and from it on the state may
+    differ from the graph's. Returns (steps compared, steps decided with a neighbour's
+    heading).
     """
     fixes = [r for r in sent if 'step' in r and 'event' not in r]
     step_of = {r['stamp_ns']: r for r in fixes}
@@ -334,6 +342,7 @@ def check_fault_run(form: str, drop: Drop, decisions: list[Decision],
 
     previous: tuple[bool, tuple[bool, ...], int] = (False, (False,) * 4, 0)
     compared: list[int] = []
+    neighbour_heading: list[int] = []
     gap_step = min(s for s, kind in FAULTS.items() if kind == 'gap')
     for i, d in enumerate(decisions):
         r = step_of.get(d.stamp_ns)
@@ -354,10 +363,13 @@ def check_fault_run(form: str, drop: Drop, decisions: list[Decision],
             assert faults == 0, (form, r, d.status.fault_text)
             assert d.status.mode in GOOD_MODES, (form, r)
             k = r['step']
-            if k < gap_step:
+            if k < gap_step and not neighbour_heading:
                 assert previous == drop.state_before(k), (form, k, previous)
-            if previous == drop.state_before(k):
-                assert d.status.heading_deg == drop.heading_deg[k], (form, k)
+            if d.status.heading_deg != drop.heading_deg[k]:
+                neighbours = drop.heading_deg[max(k - 1, 0):k + 2]
+                assert d.status.heading_deg in neighbours, (form, k)
+                neighbour_heading.append(k)
+            elif previous == drop.state_before(k):
                 assert d.released == tuple(bool(v) for v in drop.released[k]), (form, k)
                 assert d.inputs_used == int(drop.inputs[k]), (form, k)
                 assert bool(d.status.control_on) == bool(drop.control_on[k]), (form, k)
@@ -391,7 +403,7 @@ def check_fault_run(form: str, drop: Drop, decisions: list[Decision],
     cleared = [line[len('cleared: '):] for line in log if line.startswith('cleared: ')]
     assert {t: faults_logged.count(t) for t in set(faults_logged)} == FAULT_LINES, form
     assert {t: cleared.count(t) for t in set(cleared)} == FAULT_LINES, form
-    return compared
+    return compared, neighbour_heading
 
 
 def test_hardware_profile_flies_on_driver_topics_through_bad_data(
@@ -427,10 +439,12 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
     for form, fly in flies.items():
         assert stop_fly(fly, signal.SIGINT) == 0, fly.log_tail()
     compared: dict[str, list[int]] = {}
+    neighbour_heading: dict[str, list[int]] = {}
     for form in HEADING_FORMS:
         log = log_lines(tmp_path / form / 'logs' / 'guidance_controller.log',
                         until_s=done_s + 0.8 * FIX_TIMEOUT_S)
-        compared[form] = check_fault_run(form, drop, listeners[form].decisions(), sent, log)
+        compared[form], neighbour_heading[form] = check_fault_run(
+            form, drop, listeners[form].decisions(), sent, log)
         log_path = flies[form].log_path
         assert log_path is not None
         out = log_path.read_text()
@@ -439,8 +453,12 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
     inputs = {form: li.decisions()[-1].inputs_used for form, li in listeners.items()}
     counts = {form: len(steps) for form, steps in compared.items()}
     print(f'good steps with the state of the graph, each with its command: {counts} of '
-          f'{good_steps}; inputs used {inputs} (the graph: {int(drop.inputs[-1])})')
-    assert len({tuple(steps) for steps in compared.values()}) == 1, counts  # form-independent
+          f'{good_steps}; inputs used {inputs} (the graph: {int(drop.inputs[-1])}); decided '
+          f"with a neighbour's heading: {neighbour_heading}")
+    assert all(compared.values()), counts
+    # Form-independent wherever every fix was decided with its own step's heading.
+    on_time = {tuple(steps) for form, steps in compared.items() if not neighbour_heading[form]}
+    assert len(on_time) <= 1, (counts, neighbour_heading)
 
 
 # --------------------------------------------------------------------------- restart
