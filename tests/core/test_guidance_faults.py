@@ -505,7 +505,7 @@ def descent_truth(plan: Plan, t_s: float) -> np.ndarray:
     return np.array([planned[0] + 4.0 * t_s - 100.0, planned[1], altitude])
 
 
-def fly(params: GuidanceParams, faults: dict[int, str]) -> Run:
+def decide_descent(params: GuidanceParams, faults: dict[int, str]) -> Run:
     """Feed the descent's fixes and headings (with the faults) through checks + guidance."""
     plan = line_plan()
     fix_check, heading_check = FixCheck(start_s=0.0), HeadingCheck()
@@ -568,8 +568,8 @@ def test_faults_end_to_end(params: GuidanceParams) -> None:
     budget not enforced the command depends on the state only through control_on, so it
     equals the clean command on every good step where control_on agrees.
     """
-    clean = fly(params, {})
-    faulty = fly(params, FAULTS)
+    clean = decide_descent(params, {})
+    faulty = decide_descent(params, FAULTS)
     assert all(clean.usable.values())
     assert clean.mode[53] == GuidanceMode.DRIFTING and clean.mode[54] != GuidanceMode.DRIFTING
 

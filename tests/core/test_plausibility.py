@@ -114,7 +114,7 @@ def on_plan(record: PlanRecord, rate_hz: float, seed: int = 7, from_m: float = 1
     return [Fix(START_UNIX_S + t[i], enu[i], float(heading[i])) for i in range(t.shape[0])]
 
 
-def fly(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
+def decide_stream(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
     """Decide a stream as the hardware guidance does (``old``: without plausibility checks)."""
     params = OLD_GATE if old else DataCheckParams()
     control = GuidanceController(record.plan, record.origin, GuidanceParams(),
@@ -163,8 +163,8 @@ def scenario(record: PlanRecord, rate_hz: float, change: Change, fault: Fault,
              **heights: Any) -> Flown:
     """Check what every scenario shares (``heights``: of ``on_plan``); the new run."""
     stream = change(on_plan(record, rate_hz, **heights))
-    before = fly(record, stream, old=True)
-    now = fly(record, stream)
+    before = decide_stream(record, stream, old=True)
+    now = decide_stream(record, stream)
     assert before.inputs > 0, 'the scenario must cost gas through the old gate'
     assert now.inputs == 0, [f for f in now.faults if f]
     assert now.seen & fault, now.seen
@@ -178,7 +178,7 @@ def test_clean_stream_on_the_plan_spends_nothing_either_way(record: PlanRecord,
                                                             rate_hz: float) -> None:
     """The baseline of every scenario: on the plan, no fault and no input, old or new."""
     clean = on_plan(record, rate_hz, from_m=1200.0 if rate_hz == 1.0 else 300.0)
-    new, old = fly(record, clean), fly(record, clean, old=True)
+    new, old = decide_stream(record, clean), decide_stream(record, clean, old=True)
     assert new.inputs == 0 == old.inputs
     assert all(new.usable) and all(old.usable)
 
