@@ -18,6 +18,7 @@ from typing import Callable
 from agas_tools import cli
 from agas_tools.bag import (
     definition_difference,
+    load_drop,
     message_definition,
     parse_definition,
     resolve_bag_file,
@@ -206,6 +207,36 @@ def test_a_bag_with_a_changed_fix_definition_is_a_one_line_refusal(
     assert "/agas/gps/fix: the bag's sensor_msgs/msg/NavSatFix differs from the installed " \
         "one (field altitude: recorded 'float32 altitude'" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_bag_recorded_before_the_plan_fields_were_renamed_loads_and_replays(
+        tmp_path: Path) -> None:
+    """A PlannedTrajectory with time_s / origin_altitude_m (older bags): --check passes.
+
+    The renamed fields are accepted by name only: a changed type is still refused.
+    """
+    plan_type = 'agas_msgs/msg/PlannedTrajectory'
+
+    def old_names(name: str, text: str) -> str:
+        if name != plan_type:
+            return text
+        return re.sub(r'\borigin_ellipsoid_height_m\b', 'origin_altitude_m',
+                      re.sub(r'\bt_s\b', 'time_s', text))
+
+    bag = mcap_copy(SAMPLE, tmp_path / 'old_names.mcap', old_names)
+    installed = parse_definition(plan_type, message_definition(plan_type))
+    assert definition_difference(plan_type, parse_definition(
+        plan_type, old_names(plan_type, message_definition(plan_type))), installed) is not None
+    old, new = load_drop(bag).plan, load_drop(SAMPLE).plan
+    assert old is not None and new is not None
+    assert old.t_s.tolist() == new.t_s.tolist()
+    assert old.origin_ellipsoid_height_m == new.origin_ellipsoid_height_m
+    code, output = replay(bag, '--check')
+    assert code == 0, output
+    changed = mcap_copy(SAMPLE, tmp_path / 'old_changed.mcap', lambda name, text: old_names(
+        name, text).replace('float64[] time_s', 'float32[] time_s'))
+    code, output = replay(changed)
+    assert code == 2 and "field time_s: recorded 'float32[] time_s'" in output, output
 
 
 def test_a_reformatted_mcap_bag_replays(tmp_path: Path) -> None:

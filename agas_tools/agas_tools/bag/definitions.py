@@ -201,12 +201,16 @@ def parse_definition(type_name: str, text: str, encoding: str = 'ros2msg') -> di
 
 
 def definition_difference(type_name: str, recorded: Mapping[str, Any],
-                          installed: Mapping[str, Any]) -> str | None:
+                          installed: Mapping[str, Any],
+                          renamed: Mapping[str, Mapping[str, str]] | None = None
+                          ) -> str | None:
     """Return the first difference of two parsed definitions, None if they mean the same.
 
     Fields are compared in order, by name and type, nested types followed depth first
     (the wire format); then constants. The difference names the field path, e.g.
     ``field header.stamp.nanosec: recorded 'int32 nanosec', installed 'uint32 nanosec'``.
+    ``renamed`` (type -> old field name -> new) lets a recorded field carry its old name:
+    a rename leaves the wire format as it was.
     """
     seen: set[str] = set()
 
@@ -227,7 +231,8 @@ def definition_difference(type_name: str, recorded: Mapping[str, Any],
             named = rec or ins
             assert named is not None  # index < the longer of the two
             where = path + named[0]
-            if rec is None or ins is None or rec[0] != ins[0] \
+            rec_name = (renamed or {}).get(name, {}).get(rec[0], rec[0]) if rec else ''
+            if rec is None or ins is None or rec_name != ins[0] \
                     or _type_text(rec[1]) != _type_text(ins[1]):
                 said = (f"'{_type_text(rec[1])} {rec[0]}'" if rec else 'nothing')
                 want = (f"'{_type_text(ins[1])} {ins[0]}'" if ins else 'nothing')

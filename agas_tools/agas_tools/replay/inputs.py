@@ -19,7 +19,8 @@ from agas_common.conventions import (
     TOPIC_RISER_COMMAND,
 )
 from agas_common.node_support import stamp_to_ns
-from agas_guidance.guidance_node import HEADING_MESSAGES
+from agas_guidance.heading_messages import HEADING_MESSAGES
+from agas_guidance.plan_messages import RENAMED_PLAN_FIELDS
 from agas_msgs.msg import PlannedTrajectory, RiserCommand
 from agas_tools.bag import (
     BagReadError,
@@ -107,6 +108,11 @@ class ReplayInput:
         return TOPIC_RISER_COMMAND in self.topics
 
 
+RENAMED_FIELDS = {'agas_msgs/msg/PlannedTrajectory': RENAMED_PLAN_FIELDS}
+"""Type -> old field name -> new, of our messages' renamed fields: a bag recorded before a
+rename is replayed as it was recorded (a rename leaves the wire format as it was)."""
+
+
 def _check_schema(topic: str, type_name: str, schema_text: str, encoding: str = 'ros2msg',
                   recorded_hash: str = '') -> None:
     """Refuse a topic whose recorded definition means something else than the installed one.
@@ -129,8 +135,13 @@ def _check_schema(topic: str, type_name: str, schema_text: str, encoding: str = 
         recorded = parse_definition(name, schema_text, encoding)
     except ValueError as exc:
         raise UsageError(f"{topic}: the bag's definition cannot be read ({exc})") from None
-    difference = definition_difference(name, recorded, parse_definition(name, installed_text))
-    if difference is None and recorded_hash and installed_hash:
+    installed = parse_definition(name, installed_text)
+    difference = definition_difference(name, recorded, installed)
+    if difference is not None:  # named as the installed type would be, after its renames
+        difference = definition_difference(name, recorded, installed, RENAMED_FIELDS)
+        if difference is None:
+            return  # recorded before a field was renamed: the same bytes on the wire
+    elif recorded_hash and installed_hash:
         difference = f'type hash: recorded {recorded_hash}, installed {installed_hash}'
     if difference is not None:
         raise UsageError(f"{topic}: the bag's {name} differs from the installed one "
