@@ -39,7 +39,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import scipy.special
 
 FULL_CIRCLE_DEG = 360.0
 """Degrees in a full turn."""
@@ -120,6 +119,8 @@ def compass_noise_sequence(rng: np.random.Generator, n_samples: int) -> NDArray[
 def _dynamic_variate(noise: NDArray[np.float64], params: CompassParams) -> NDArray[np.float64]:
     """Map standard normal draws to the dynamic variate xi (U(-1, 1) or N(0, 1))."""
     if params.dynamic_distribution == 'uniform':
+        import scipy.special  # imported on first use (a quarter of a second)
+
         xi: NDArray[np.float64] = 2.0 * scipy.special.ndtr(noise) - 1.0
         return xi
     return noise

@@ -26,7 +26,7 @@ from agas_sensors.compass import (
 )
 from agas_sensors.geodesy import GeoOrigin
 from agas_sensors.gps import (
-    gps_error_sequence_enu_m,
+    gps_error_sequences_enu_m,
     GpsSaOffParams,
     GpsSaOnParams,
     navsatfix_covariance_enu_m2,
@@ -61,12 +61,9 @@ class GpsEmulator:
         self.sa_on = flags
         # Each drop draws its own sequence of its own length (as its node does); rows are
         # padded with NaN past their length so an out-of-range sample is never silent.
-        width = int(counts.max()) if counts.size else 0
-        self.error_enu_m = np.full((flags.shape[0], width, 3), np.nan)
-        for i, (seed, on, count) in enumerate(zip(seeds, flags, counts)):
-            self.error_enu_m[i, :count] = gps_error_sequence_enu_m(
-                np.random.default_rng(int(seed)), int(count), bool(on), self.sample_period_s,
-                sa_on_params, sa_off_params)
+        self.error_enu_m = gps_error_sequences_enu_m(
+            [np.random.default_rng(int(seed)) for seed in seeds], [int(c) for c in counts],
+            flags, self.sample_period_s, sa_on_params, sa_off_params)
         self.covariance_enu_m2 = np.stack(
             [navsatfix_covariance_enu_m2(bool(on), sa_on_params, sa_off_params)
              for on in flags]) if flags.size else np.zeros((0, 3, 3))

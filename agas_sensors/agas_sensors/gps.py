@@ -109,9 +109,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-import scipy.linalg
-import scipy.signal
-import scipy.special
 
 FT_TO_M = 0.3048
 """Metres per international foot."""
@@ -293,6 +290,8 @@ def sa_on_filter(params: GpsSaOnParams = GpsSaOnParams()) -> SaOnFilter:
     transition[:, 0] = -denominator[1:]
     transition[:-1, 1:] = np.eye(order - 1)
     input_gain = numerator[1:] - denominator[1:] * numerator[0]
+    import scipy.linalg  # imported here: only the SA-on model needs it, once per process
+
     state_cov = scipy.linalg.solve_discrete_lyapunov(transition,
                                                      np.outer(input_gain, input_gain))
     state_cov = 0.5 * (state_cov + state_cov.T)
@@ -365,8 +364,49 @@ def _gauss_markov(standard: NDArray[np.float64], sd_m: float, tau_s: float,
     phi = math.exp(-sample_period_s / tau_s)
     forcing = sd_m * math.sqrt(1.0 - phi * phi) * standard
     forcing[:, 0, :] = sd_m * standard[:, 0, :]
-    filtered: NDArray[np.float64] = scipy.signal.lfilter([1.0], [1.0, -phi], forcing, axis=1)
-    return filtered
+    return linear_filter(np.array([1.0, 0.0]), np.array([1.0, -phi]), forcing)
+
+
+def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float64],
+                  x: NDArray[np.float64], zi: NDArray[np.float64] | None = None
+                  ) -> NDArray[np.float64]:
+    """Filter along axis 1 in transposed direct form II: ``scipy.signal.lfilter``, bit for bit.
+
+    The same recursion as ``lfilter(b, a, x, axis=1, zi=zi)[0]`` (``lfilter(b, a, x,
+    axis=1)`` without ``zi``), operation for operation: for every sample
+    ``y[n] = z0 + b0 x[n]``, ``z_k = z_{k+1} + x[n] b_{k+1} - y[n] a_{k+1}`` and the last
+    state ``x[n] b_m - y[n] a_m``, so that the results are equal to the bit
+    (``tests/core/test_sensors_gps.py`` checks it against scipy). Written in numpy, one
+    vectorized update per sample over the other axes, so that the sensor models do not
+    import ``scipy.signal`` (a third of a second).
+
+    Args:
+        numerator: b, descending powers of z, as long as ``denominator``.
+        denominator: a, descending powers of z, monic (``a[0] == 1``, as lfilter divides
+            by it).
+        x: (N, T, C) input.
+        zi: (N, m, C) initial states, m = ``len(denominator) - 1`` (zeros if None).
+
+    Returns:
+        (N, T, C) output.
+    """
+    order = denominator.size - 1
+    if numerator.size != order + 1 or denominator[0] != 1.0 or order < 1:
+        raise ValueError('linear_filter needs a monic denominator and a numerator of its '
+                         f'length, got {numerator!r} / {denominator!r}')
+    b = [float(v) for v in numerator]
+    a = [float(v) for v in denominator]
+    state = [np.zeros((x.shape[0], x.shape[2])) if zi is None else zi[:, k, :].copy()
+             for k in range(order)]
+    y = np.empty_like(x)
+    for n in range(x.shape[1]):
+        xn = x[:, n, :]
+        yn = state[0] + b[0] * xn
+        for k in range(order - 1):
+            state[k] = state[k + 1] + xn * b[k + 1] - yn * a[k + 1]
+        state[order - 1] = xn * b[order] - yn * a[order]
+        y[:, n, :] = yn
+    return y
 
 
 def _validate_common(n_samples: int, sample_period_s: float) -> None:
@@ -376,7 +416,8 @@ def _validate_common(n_samples: int, sample_period_s: float) -> None:
     _require_positive('sample_period_s', sample_period_s)
 
 
-def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator], n_samples: int,
+def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator],
+                              n_samples: int | Sequence[int],
                               sa_on: NDArray[np.bool_] | Sequence[bool],
                               sample_period_s: float = 1.0,
                               sa_on_params: GpsSaOnParams = GpsSaOnParams(),
@@ -384,55 +425,75 @@ def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator], n_samples: in
                               ) -> NDArray[np.float64]:
     """GPS error sequences of a batch of drops, ENU, metres.
 
-    Row ``i`` equals ``gps_error_sequence_enu_m(rngs[i], n_samples, sa_on[i], ...)`` bit
-    for bit. The draws loop over drops (each drop has its own generator); the filtering
-    is one vectorized ``lfilter`` call per model.
+    Row ``i`` equals ``gps_error_sequence_enu_m(rngs[i], n_samples[i], sa_on[i], ...)`` bit
+    for bit. The draws loop over drops (each drop has its own generator, and draws its own
+    count); the filtering is one vectorized call per model over every drop (a drop's
+    shorter input is padded: the filters are causal, so the padding never reaches its
+    samples).
 
     Args:
         rngs: one generator per drop; each is advanced by the draws of its drop.
-        n_samples: number of samples per drop; sample k is at t_k = k * sample_period_s.
+        n_samples: number of samples, the same for every drop or one count per drop;
+            sample k is at t_k = k * sample_period_s.
         sa_on: (N,) bool, selective availability on for drop i.
         sample_period_s: time between samples, seconds.
         sa_on_params: SA-on model parameters.
         sa_off_params: SA-off model parameters.
 
     Returns:
-        (N, n_samples, 3) error of the fix minus truth, columns east, north, up, metres.
+        (N, max n_samples, 3) error of the fix minus truth, columns east, north, up,
+        metres; a row past its drop's count is NaN.
 
     Raises:
         ValueError: on a non-positive period, negative count or length mismatch.
     """
-    _validate_common(n_samples, sample_period_s)
     sa_on_flags = np.asarray(sa_on, dtype=bool).reshape(-1)
     if sa_on_flags.shape[0] != len(rngs):
         raise ValueError(f'sa_on has {sa_on_flags.shape[0]} entries for {len(rngs)} rngs')
-    n_samples = int(n_samples)
-    errors = np.zeros((len(rngs), n_samples, 3))
-    on_rows = np.flatnonzero(sa_on_flags)
-    off_rows = np.flatnonzero(~sa_on_flags)
-    if n_samples == 0:
+    if isinstance(n_samples, Sequence):
+        given = list(n_samples)
+        if len(given) != len(rngs):
+            raise ValueError(f'n_samples has {len(given)} entries for {len(rngs)} rngs')
+    else:
+        given = [n_samples] * len(rngs)
+        _validate_common(n_samples, sample_period_s)
+    for count in given:
+        _validate_common(count, sample_period_s)
+    counts = np.array([int(c) for c in given], dtype=np.int64)
+    width = int(counts.max()) if counts.size else 0
+    errors = np.zeros((len(rngs), width, 3))
+    on_rows = np.flatnonzero(sa_on_flags & (counts > 0))
+    off_rows = np.flatnonzero(~sa_on_flags & (counts > 0))
+    if width == 0:
         return errors
     if on_rows.size:
-        step_index = _model_step_indices(n_samples, sample_period_s,
+        step_index = _model_step_indices(width, sample_period_s,
                                          sa_on_params.model_sample_period_s)
         n_model_steps = int(step_index[-1]) + 1
-        draws = [_draw_sa_on(rngs[int(i)], n_model_steps, sa_on_params) for i in on_rows]
-        zi = np.stack([state for state, _ in draws])
-        white = np.stack([noise for _, noise in draws])
         model = sa_on_filter(sa_on_params)
-        model_output = scipy.signal.lfilter(model.numerator, model.denominator, white,
-                                            axis=1, zi=zi)[0]
+        zi = np.zeros((on_rows.size, model.state_sqrt_cov.shape[0], 3))
+        white = np.zeros((on_rows.size, n_model_steps, 3))
+        for row, i in enumerate(on_rows):
+            steps = int(step_index[counts[i] - 1]) + 1
+            zi[row], white[row, :steps] = _draw_sa_on(rngs[int(i)], steps, sa_on_params)
+        model_output = linear_filter(model.numerator, model.denominator, white, zi)
         errors[on_rows] = model_output[:, step_index, :]
     if off_rows.size:
-        standard = np.stack([_draw_sa_off(rngs[int(i)], n_samples) for i in off_rows])
+        standard = np.zeros((off_rows.size, width, 3, 3))
+        for row, i in enumerate(off_rows):
+            standard[row, :counts[i]] = _draw_sa_off(rngs[int(i)], int(counts[i]))
         p = sa_off_params
         accuracy = _gauss_markov(standard[:, :, 0, :], p.accuracy_sd_per_axis_m,
                                  p.accuracy_tau_s, sample_period_s)
         jitter = _gauss_markov(standard[:, :, 1, :], p.jitter_sd_per_axis_m,
                                p.jitter_tau_s, sample_period_s)
+        import scipy.special  # imported on first use (the SA-off model only)
+
         quantization = p.quantization_interval_m * (scipy.special.ndtr(standard[:, :, 2, :])
                                                     - 0.5)
         errors[off_rows] = accuracy + jitter + quantization
+    for i in np.flatnonzero(counts < width):
+        errors[i, counts[i]:] = np.nan
     return errors
 
 

@@ -9,6 +9,7 @@ from agas_sensors.gps import (
     gps_error_sequences_enu_m,
     GpsSaOffParams,
     GpsSaOnParams,
+    linear_filter,
     navsatfix_covariance_enu_m2,
     sa_on_filter,
     sa_on_stationary_sd_m,
@@ -187,6 +188,41 @@ def test_batch_rows_equal_single_drop_sequences_exactly():
     for row, (seed, flag) in enumerate(zip(seeds, sa_on)):
         single = gps_error_sequence_enu_m(np.random.default_rng(seed), 250, bool(flag))
         assert_array_equal(batch[row], single)
+
+
+def test_batch_of_different_lengths_equals_each_drop_alone():
+    """Drops of different lengths in one batch (as the batch engine draws them) keep their bits."""
+    seeds = [21, 22, 23, 24, 25, 26]
+    sa_on = np.array([True, False, True, False, True, False])
+    counts = [250, 90, 0, 251, 13, 1]
+    batch = gps_error_sequences_enu_m([np.random.default_rng(s) for s in seeds], counts,
+                                      sa_on, sample_period_s=0.5)
+    assert batch.shape == (6, 251, 3)
+    for row, (seed, flag, count) in enumerate(zip(seeds, sa_on, counts)):
+        single = gps_error_sequence_enu_m(np.random.default_rng(seed), count, bool(flag),
+                                          sample_period_s=0.5)
+        assert_array_equal(batch[row, :count], single)
+        assert np.isnan(batch[row, count:]).all()
+
+
+@pytest.mark.parametrize('order', ['sa_on', 'first', 'third'])
+def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str) -> None:
+    """The models' numpy filter is scipy's lfilter to the last bit (scipy the reference)."""
+    rng = np.random.default_rng(3)
+    if order == 'sa_on':
+        model = sa_on_filter()
+        b, a = model.numerator, model.denominator
+    elif order == 'first':
+        b, a = np.array([1.0, 0.0]), np.array([1.0, -math.exp(-1.0 / 0.1)])
+    else:
+        b, a = rng.normal(size=4), np.array([1.0, -0.9, 0.2, 0.05])
+    m = a.size - 1
+    for _ in range(5):
+        x = 3.6 * rng.standard_normal((6, 400, 3))
+        zi = 30.0 * rng.standard_normal((6, m, 3))
+        assert_array_equal(linear_filter(b, a, x, zi),
+                           scipy.signal.lfilter(b, a, x, axis=1, zi=zi)[0])
+        assert_array_equal(linear_filter(b, a, x), scipy.signal.lfilter(b, a, x, axis=1))
 
 
 def test_navsatfix_covariance_matches_empirical_variance():
