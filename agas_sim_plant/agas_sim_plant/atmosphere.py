@@ -20,11 +20,21 @@ ambiance and the published ISA values.
 
 Heights outside ambiance's valid range (-5004 m to 81020 m geometric) are
 clipped to it, so the returned density is constant beyond the ends.
+
+ambiance imports ``scipy.optimize`` at its top, for two inverse look-ups (height from
+pressure or density) this module never makes; loading it costs a third of a second, more
+than the rest of a one-drop run's imports. :func:`_import_ambiance` therefore hands
+ambiance a stand-in module that imports the real ``scipy.optimize`` on its first attribute
+access (only while ambiance is imported: everyone else gets the real module).
 """
 
 from __future__ import annotations
 
-import ambiance
+import importlib
+import sys
+from types import ModuleType
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,6 +47,31 @@ __all__ = [
     'air_density_exact_kg_m3',
 ]
 
+
+class _DeferredModule(ModuleType):
+    """A stand-in for a module, imported for real on its first attribute access."""
+
+    def __getattr__(self, attribute: str) -> Any:
+        """Return the attribute of the real module (imported now)."""
+        if sys.modules.get(self.__name__) is self:  # still standing in: not importable yet
+            raise AttributeError(attribute)
+        return getattr(importlib.import_module(self.__name__), attribute)
+
+
+def _import_ambiance() -> ModuleType:
+    """Import ambiance without executing ``scipy.optimize`` (unless it is loaded already)."""
+    if 'scipy.optimize' in sys.modules or 'ambiance' in sys.modules:
+        return importlib.import_module('ambiance')
+    stand_in = _DeferredModule('scipy.optimize')
+    sys.modules['scipy.optimize'] = stand_in
+    try:
+        return importlib.import_module('ambiance')
+    finally:
+        if sys.modules.get('scipy.optimize') is stand_in:
+            del sys.modules['scipy.optimize']
+
+
+ambiance = _import_ambiance()
 _CONST = ambiance.CONST
 
 #: Nominal Earth radius used by ambiance to convert geometric to geopotential height [m].

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 from agas_sim_plant.atmosphere import (
     air_density_exact_kg_m3,
     air_density_kg_m3,
@@ -65,3 +68,17 @@ def test_shape_preserved() -> None:
     result = air_density_kg_m3(heights)
     assert result.shape == (2, 2)
     assert_array_equal(result.ravel(), air_density_kg_m3(heights.ravel()))
+
+
+def test_plant_imports_leave_scipy_optimize_to_its_users() -> None:
+    """A one-drop run does not pay for scipy.optimize; ambiance's inverse look-ups still work."""
+    code = ('import sys\n'
+            'import agas_sim_plant.atmosphere\n'
+            'import agas_guidance.batch\n'
+            'loaded = "scipy.optimize" in sys.modules\n'
+            'import ambiance\n'
+            'height_m = float(ambiance.Atmosphere.from_density(1.0).h[0])\n'
+            'print(loaded, round(height_m, 1), type(sys.modules["scipy.optimize"]).__name__)\n')
+    out = subprocess.run([sys.executable, '-c', code], check=True, capture_output=True,
+                         text=True).stdout.split()
+    assert out == ['False', '2065.0', 'module']
