@@ -99,6 +99,9 @@ def _frozen_2d(name: str, value: ArrayLike) -> FloatArray:
     return array
 
 
+_DIRECT_COUNT_MAX_DROPS = 8
+"""Up to this many plans, ``Plan._count_above`` counts directly instead of searching."""
+
 @dataclass(frozen=True)
 class Plan:
     """
@@ -273,6 +276,9 @@ class Plan:
         """
         altitude = self.altitude_m
         n_drops, n_points = altitude.shape
+        if n_drops <= _DIRECT_COUNT_MAX_DROPS:  # a few rows: one comparison beats the search
+            count: NDArray[np.intp] = np.count_nonzero(altitude > query[:, None], axis=1)
+            return count.astype(np.intp, copy=False)
         rows = np.arange(n_drops)
         low = np.zeros(n_drops, dtype=np.intp)  # points [0, low) are above the query
         high = np.full(n_drops, n_points, dtype=np.intp)  # points [high, M) are not

@@ -265,3 +265,16 @@ def test_half_hour_forecast_differs_by_about_4_m_s_over_1000_m() -> None:
     within = actual.altitude_m <= 1000.0
     error = np.linalg.norm(forecast.wind_enu_m_s - actual.wind_enu_m_s, axis=-1)[:, within]
     assert 3.0 <= np.median(error.max(axis=1)) <= 5.0
+
+
+def test_one_profile_recursion_equals_the_vectorized_one_bit_for_bit() -> None:
+    """A drop's own wind (N = 1, Python floats) is row i of a large batch (numpy rows)."""
+    from agas_sim_plant.wind.generators import _gauss_markov_along_altitude
+
+    rng = np.random.default_rng(5)
+    altitude_m = np.cumsum(rng.uniform(1.0, 60.0, 120))
+    white = rng.standard_normal((10, altitude_m.size, 2))
+    batch = _gauss_markov_along_altitude(white, altitude_m, 300.0)
+    for i in range(white.shape[0]):
+        single = _gauss_markov_along_altitude(white[i:i + 1], altitude_m, 300.0)
+        assert_array_equal(single[0], batch[i])
