@@ -5,8 +5,9 @@ Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs
   in one process after one warm-up run (imports and numba's cached machine code loaded);
-* whole processes, median of 3: `agas montecarlo --runs 600 --seed 1 --out DIR
-  --no-progress` and `agas drop --seed 5` (as `python -m agas_tools.cli ...`);
+* whole processes, median of 3, wall and CPU (user + system) time: `agas montecarlo --runs
+  600 --seed 1 --out DIR --no-progress` (goal <= 2.5 s wall, plots included) and `agas drop
+  --seed 5` (as `python -m agas_tools.cli ...`);
 * whether both give the same landings and input counts (paper law, budget enforced and
   not, and uncontrolled).
 
@@ -25,6 +26,7 @@ import argparse
 import json
 import os
 from pathlib import Path
+import resource
 import statistics
 import subprocess
 import sys
@@ -84,14 +86,19 @@ def _stage_times(old_tree: Path | None, runs: int, repeat: int) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _whole_process(old_tree: Path | None, argv: list[str], count: int = 3) -> float:
-    walls = []
+def _whole_process(old_tree: Path | None, argv: list[str], count: int = 3
+                   ) -> tuple[float, float]:
+    """Median wall and CPU (user + system) time of ``count`` runs of ``agas ARGV``."""
+    walls, cpus = [], []
     for _ in range(count):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, '-m', 'agas_tools.cli', *argv], env=_env(old_tree),
                        check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
-    return statistics.median(walls)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def main() -> None:
@@ -138,12 +145,19 @@ def main() -> None:
     print(f'{"study total":<14}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
           f'{o[1] / n[1]:>14.1f}x   goal <= 1.0 s: '
           f'{"met" if n[0] <= 1.0 else "NOT met"} (wall)')
-    print('\nwhole process, median of 3 (wall s)')
+    print('\nwhole process, median of 3 (wall s / CPU s)')
+    print(f'{"command":<36}{"old":>16}{"new":>16}{"speed-up (CPU)":>16}')
     for label, key in ((f'agas montecarlo --runs {args.runs} --seed 1', 'montecarlo'),
                        ('agas drop --seed 5', 'drop')):
-        print(f'{label:<36}{whole["old"][key]:>8.2f}{whole["new"][key]:>8.2f}'
-              f'{whole["old"][key] / whole["new"][key]:>8.1f}x')
-    print(f'`agas drop` goal <= 0.5 s: {"met" if whole["new"]["drop"] <= 0.5 else "NOT met"}')
+        o, n = whole['old'][key], whole['new'][key]
+        print(f'{label:<36}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
+              f'{o[1] / n[1]:>14.1f}x')
+    for label, key, goal in (('`agas montecarlo` (plots included)', 'montecarlo', 2.5),
+                             ('`agas drop`', 'drop', 0.5)):
+        wall, cpu = whole['new'][key]
+        print(f'{label} goal <= {goal:g} s wall: {"met" if wall <= goal else "NOT met"} '
+              f'({wall:.2f} s; CPU {cpu:.2f} s'
+              f'{"" if cpu <= goal else ", over the goal even on an idle machine"})')
     same = old['digest'] == new['digest']
     print(f'\nlandings and input counts (paper law with and without the budget, uncontrolled) '
           f'bit-identical old vs new: {same}')
