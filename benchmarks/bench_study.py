@@ -90,10 +90,11 @@ def _whole_process(old_tree: Path | None, argv: list[str], count: int = 3
                    ) -> tuple[float, float]:
     """Median wall and CPU (user + system) time of ``count`` runs of ``agas ARGV``."""
     walls, cpus = [], []
-    for _ in range(count):
+    for run in range(count):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, '-m', 'agas_tools.cli', *argv], env=_env(old_tree),
+        args = [a.replace('{run}', str(run)) for a in argv]  # a fresh --out DIR per run
+        subprocess.run([sys.executable, '-m', 'agas_tools.cli', *args], env=_env(old_tree),
                        check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -120,9 +121,9 @@ def main() -> None:
         paths = {'old': old_tree, 'new': None}
         stages = {name: _stage_times(tree, args.runs, args.repeat)
                   for name, tree in paths.items()}
-        out_dir = Path(tmp) / 'mc'
         whole = {}
         for name, tree in paths.items():
+            out_dir = Path(tmp) / f'mc-{name}-{{run}}'
             whole[name] = {
                 'montecarlo': _whole_process(tree, ['montecarlo', '--runs', str(args.runs),
                                                     '--seed', '1', '--out', str(out_dir),
