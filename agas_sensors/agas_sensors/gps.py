@@ -105,7 +105,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 import functools
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -394,6 +394,14 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
     if numerator.size != order + 1 or denominator[0] != 1.0 or order < 1:
         raise ValueError('linear_filter needs a monic denominator and a numerator of its '
                          f'length, got {numerator!r} / {denominator!r}')
+    if x.shape[0] * x.shape[2] >= COMPILED_FILTER_MIN_SERIES:
+        y = np.empty_like(x, dtype=np.float64)
+        initial = np.zeros((x.shape[0], order, x.shape[2])) if zi is None else zi
+        _compiled_filter()(np.ascontiguousarray(numerator, dtype=np.float64),
+                           np.ascontiguousarray(denominator, dtype=np.float64),
+                           np.ascontiguousarray(x, dtype=np.float64),
+                           np.ascontiguousarray(initial, dtype=np.float64), y)
+        return y
     b = [float(v) for v in numerator]
     a = [float(v) for v in denominator]
     state = [np.zeros((x.shape[0], x.shape[2])) if zi is None else zi[:, k, :].copy()
@@ -407,6 +415,43 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
         state[order - 1] = xn * b[order] - yn * a[order]
         y[:, n, :] = yn
     return y
+
+
+COMPILED_FILTER_MIN_SERIES = 64
+"""From this many series (drops x axes) on, :func:`linear_filter` runs compiled (numba).
+
+A batch study has numba loaded already (the plant's stepping loop); a node's one drop keeps
+to numpy and does not load it.
+"""
+
+_FILTER_KERNEL: Callable[..., None] | None = None
+
+
+def _compiled_filter() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
+    """Return the compiled filter loop (numba imported on first use, machine code cached)."""
+    global _FILTER_KERNEL
+    if _FILTER_KERNEL is None:
+        import numba
+
+        _FILTER_KERNEL = numba.njit(cache=True, nogil=True)(_filter_kernel)
+    return _FILTER_KERNEL
+
+
+def _filter_kernel(b, a, x, zi, y):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """:func:`linear_filter`'s recursion, one series at a time (+ - * only: the same bits)."""
+    order = a.size - 1
+    state = np.empty(order)
+    for i in range(x.shape[0]):
+        for c in range(x.shape[2]):
+            for k in range(order):
+                state[k] = zi[i, k, c]
+            for n in range(x.shape[1]):
+                xn = x[i, n, c]
+                yn = state[0] + b[0] * xn
+                for k in range(order - 1):
+                    state[k] = state[k + 1] + xn * b[k + 1] - yn * a[k + 1]
+                state[order - 1] = xn * b[order] - yn * a[order]
+                y[i, n, c] = yn
 
 
 def _validate_common(n_samples: int, sample_period_s: float) -> None:

@@ -4,6 +4,7 @@ import math
 from typing import Any
 
 from agas_sensors.gps import (
+    COMPILED_FILTER_MIN_SERIES,
     FT_TO_M,
     gps_error_sequence_enu_m,
     gps_error_sequences_enu_m,
@@ -205,8 +206,9 @@ def test_batch_of_different_lengths_equals_each_drop_alone():
         assert np.isnan(batch[row, count:]).all()
 
 
+@pytest.mark.parametrize('drops', [6, 30])  # numpy rows, and compiled (>= 64 series)
 @pytest.mark.parametrize('order', ['sa_on', 'first', 'third'])
-def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str) -> None:
+def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str, drops: int) -> None:
     """The models' numpy filter is scipy's lfilter to the last bit (scipy the reference)."""
     rng = np.random.default_rng(3)
     if order == 'sa_on':
@@ -217,9 +219,10 @@ def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str) -> None:
     else:
         b, a = rng.normal(size=4), np.array([1.0, -0.9, 0.2, 0.05])
     m = a.size - 1
+    assert (drops * 3 >= COMPILED_FILTER_MIN_SERIES) == (drops == 30)
     for _ in range(5):
-        x = 3.6 * rng.standard_normal((6, 400, 3))
-        zi = 30.0 * rng.standard_normal((6, m, 3))
+        x = 3.6 * rng.standard_normal((drops, 400, 3))
+        zi = 30.0 * rng.standard_normal((drops, m, 3))
         assert_array_equal(linear_filter(b, a, x, zi),
                            scipy.signal.lfilter(b, a, x, axis=1, zi=zi)[0])
         assert_array_equal(linear_filter(b, a, x), scipy.signal.lfilter(b, a, x, axis=1))
