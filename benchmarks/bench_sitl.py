@@ -51,10 +51,11 @@ def agas_command() -> list[str]:
 def run_once(seed: int, extra: tuple[str, ...], work: Path, record: bool, index: int
              ) -> dict[str, Any]:
     """Run `agas sitl` once as a child process; return its figures."""
-    result_file = work / f'result-{seed}-{index}.json'
+    tag = '-'.join(a.strip('-') for a in extra) or 'processes'
+    result_file = work / f'result-{seed}-{tag}-{index}.json'  # one per run and mode
     args = [*agas_command(), 'sitl', '--seed', str(seed), '--json', str(result_file), *extra]
     if record:
-        args += ['--record', str(work / f'drop-{seed}-{index}.mcap'), '--overwrite']
+        args += ['--record', str(work / f'drop-{seed}-{tag}-{index}.mcap'), '--overwrite']
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start_s = time.perf_counter()
     done = subprocess.run(args, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
