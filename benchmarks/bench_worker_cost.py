@@ -8,7 +8,8 @@ uncontrolled flights; the time of the chunk's own process, from ``getrusage``):
 
 * in a fresh child process, one chunk after the other;
 * on a fresh one-worker ``LocalCluster`` (the engine of ``agas montecarlo --workers 1``),
-  with Dask's default worker environment, and without its ``MALLOC_TRIM_THRESHOLD_``.
+  with Dask's default worker environment, without its ``MALLOC_TRIM_THRESHOLD_``, and
+  without its statistical profiler (``distributed.worker.profile.enabled``).
 
 The first chunk of a process also loads the modules and numba's cached machine code: its
 excess over the later chunks is the per-process start-up. CPU times are the figures to
@@ -47,14 +48,17 @@ from distributed import Client, LocalCluster
 env = dict(dask.config.get('distributed.nanny.pre-spawn-environ'))
 if mode == 'worker-no-trim':
     env.pop('MALLOC_TRIM_THRESHOLD_', None)
-with dask.config.set({'distributed.nanny.pre-spawn-environ': env}):
+settings = {'distributed.nanny.pre-spawn-environ': env}
+if mode == 'worker-no-profiler':
+    settings['distributed.worker.profile.enabled'] = False
+with dask.config.set(settings):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=':0', silence_logs=40) as cluster, \
             Client(cluster) as client:
         print(json.dumps([client.submit(timed, a, b, pure=False).result() for a, b in items]))
 """
 
-MODES = ('process', 'worker', 'worker-no-trim')
+MODES = ('process', 'worker', 'worker-no-trim', 'worker-no-profiler')
 
 
 def main() -> None:
