@@ -26,7 +26,7 @@ import tempfile
 import time
 from typing import Any, Callable
 
-from agas_guidance.batch import fly, plan_scenarios
+from agas_guidance.batch import plan_scenarios, simulate_drops
 from agas_guidance.scenario import draw_scenario, drop_seeds
 import numpy as np
 
@@ -55,17 +55,18 @@ def main() -> None:
     print(f'load average at start: {_load()} ({os.cpu_count()} cores)')
     seeds = drop_seeds(1, args.runs)
     warm = [draw_scenario(s) for s in seeds[:20]]
-    fly(warm, plan=plan_scenarios(warm))
-    fly(warm, controller='none', plan=plan_scenarios(warm))
+    simulate_drops(warm, plan=plan_scenarios(warm))
+    simulate_drops(warm, controller='none', plan=plan_scenarios(warm))
 
     scenarios, draw_w, draw_c = _timed(lambda: [draw_scenario(s) for s in seeds])
     plan, plan_w, plan_c = _timed(plan_scenarios, scenarios)
-    result, fly_w, fly_c = _timed(fly, scenarios, plan=plan, record_tracks=12)
-    _, free_w, free_c = _timed(fly, scenarios, controller='none', plan=plan, record_tracks=12)
+    result, fly_w, fly_c = _timed(simulate_drops, scenarios, plan=plan, record_tracks=12)
+    _, free_w, free_c = _timed(simulate_drops, scenarios, controller='none', plan=plan,
+                               record_tracks=12)
     study_w, study_c = plan_w + fly_w + free_w, plan_c + fly_c + free_c
 
     t0 = time.perf_counter()
-    singles = [fly([s]) for s in scenarios[:args.single]]
+    singles = [simulate_drops([s]) for s in scenarios[:args.single]]
     t_single = (time.perf_counter() - t0) / args.single
     same = all(np.array_equal(r.landing_en_m[0], result.landing_en_m[i])
                for i, r in enumerate(singles))

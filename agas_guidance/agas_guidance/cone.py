@@ -1,5 +1,4 @@
-"""
-Tolerance cone around the planned trajectory (Dellicker et al. 2001, Fig. 6).
+"""Tolerance cone around the planned trajectory (Dellicker et al. 2001, Fig. 6).
 
 The paper: "A tolerance cone is established about the planned trajectory (Fig. 6)
 starting at 600 ft (183 m) at the beginning of the trajectory and gradually decreasing
@@ -15,7 +14,7 @@ held at the top radius, below the ground at the ground radius.
 
 from __future__ import annotations
 
-from agas_sim_plant.units import FT_TO_M
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -32,26 +31,19 @@ def cone_radius_m(
     top_radius_m: float = TOP_RADIUS_M,
     ground_radius_m: float = GROUND_RADIUS_M,
 ) -> NDArray[np.float64]:
-    """
-    Radius of the tolerance cone at the given heights.
+    """Radius of the tolerance cone at the given heights.
 
-    Parameters
-    ----------
-    altitude_m
-        current height above the target ground level (ENU up), m; shape (N,)
-        or anything broadcastable with ``release_altitude_m``.
-    release_altitude_m
-        planned release height of each drop (the top of the cone), m.
-        A non-positive release height gives a degenerate cone: the top radius above
-        the ground, the ground radius at or below it.
-    top_radius_m
-        radius at (and above) the release height, m.
-    ground_radius_m
-        radius at (and below) ground level, m.
+    Args:
+        altitude_m: current height above the target ground level (ENU up), m; shape (N,)
+            or anything broadcastable with ``release_altitude_m``.
+        release_altitude_m: planned release height of each drop (the top of the cone), m.
+            A non-positive release height gives a degenerate cone: the top radius above
+            the ground, the ground radius at or below it.
+        top_radius_m: radius at (and above) the release height, m.
+        ground_radius_m: radius at (and below) ground level, m.
 
-    Returns
-    -------
-    The cone radius, m, broadcast shape of the inputs.  NaN where an input is NaN.
+    Returns:
+        The cone radius, m, broadcast shape of the inputs.  NaN where an input is NaN.
 
     """
     altitude = np.asarray(altitude_m, dtype=np.float64)

@@ -1,5 +1,4 @@
-"""
-Reference trajectory and computed air release point (Dellicker et al. 2001, Fig. 6).
+"""Reference trajectory and computed air release point (Dellicker et al. 2001, Fig. 6).
 
 The paper: "A pre-planned trajectory, based on the best wind estimate available, must be
 determined and provided to the guidance computer", and "the reference trajectory
@@ -47,7 +46,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 FloatArray = NDArray[np.float64]
 
-PLAN_POINT_FIELDS = ('time_s', 'altitude_m', 'east_m', 'north_m')
+PLAN_POINT_FIELDS = ('t_s', 'altitude_m', 'east_m', 'north_m')
 """Per-point list fields of a plan dictionary (names of ``agas_msgs/PlannedTrajectory``)."""
 
 PLAN_SCALAR_FIELDS = (
@@ -104,33 +103,22 @@ _DIRECT_COUNT_MAX_DROPS = 8
 
 @dataclass(frozen=True)
 class Plan:
-    """
-    Planned trajectories of N drops, one row per drop, M points per row (padded).
+    """Planned trajectories of N drops, one row per drop, M points per row (padded).
 
-    Attributes
-    ----------
-    altitude_m
-        (N, M) height above the target ground, m.  Each row starts at its
-        release height, is strictly decreasing down to exactly 0, and is padded
-        after its ground point by repeating that point.
-    t_s
-        (N, M) planned time since release at each point, s (non-decreasing).
-    east_m
-        (N, M) planned ENU east position, m.
-    north_m
-        (N, M) planned ENU north position, m.
-    release_altitude_m
-        (N,) planned release height, m (equals ``altitude_m[:, 0]``).
-    carp_en_m
-        (N, 2) computed air release point, ENU (east, north), m.
-    target_en_m
-        (N, 2) target, ENU (east, north), m.
+    Attributes:
+        altitude_m: (N, M) height above the target ground, m.  Each row starts at its
+            release height, is strictly decreasing down to exactly 0, and is padded
+            after its ground point by repeating that point.
+        t_s: (N, M) planned time since release at each point, s (non-decreasing).
+        east_m: (N, M) planned ENU east position, m.
+        north_m: (N, M) planned ENU north position, m.
+        release_altitude_m: (N,) planned release height, m (equals ``altitude_m[:, 0]``).
+        carp_en_m: (N, 2) computed air release point, ENU (east, north), m.
+        target_en_m: (N, 2) target, ENU (east, north), m.
 
-    Raises
-    ------
-    ValueError
-        if a field has the wrong shape, is not finite, or the altitudes
-        are not as described (the message names the field and the drop).
+    Raises:
+        ValueError: if a field has the wrong shape, is not finite, or the altitudes
+            are not as described (the message names the field and the drop).
 
     """
 
@@ -226,22 +214,18 @@ class Plan:
         return count
 
     def position_at_altitude_en_m(self, altitude_m: ArrayLike) -> FloatArray:
-        """
-        Planned horizontal position of each drop at the given heights.
+        """Planned horizontal position of each drop at the given heights.
 
         Linear in altitude between plan points, exact at them; the height is clamped to
         ``[0, release_altitude_m]`` (NaN is treated as 0).  Computed elementwise per row
         (see the module docstring), so a row of a batch is bit-identical to the
         single-row plan of the same drop.
 
-        Parameters
-        ----------
-        altitude_m
-            (N,) height above the target ground of each drop, m.
+        Args:
+            altitude_m: (N,) height above the target ground of each drop, m.
 
-        Returns
-        -------
-        (N, 2) planned ENU (east, north), m.
+        Returns:
+            (N, 2) planned ENU (east, north), m.
 
         """
         altitude = np.asarray(altitude_m, dtype=np.float64)
@@ -267,8 +251,7 @@ class Plan:
         return np.stack([east, north], axis=1)
 
     def _count_above(self, query: FloatArray) -> NDArray[np.intp]:
-        """
-        Per row, the number of points strictly above ``query`` (N,), a height >= 0.
+        """Per row, the number of points strictly above ``query`` (N,), a height >= 0.
 
         ``np.sum(altitude_m > query[:, None], axis=1)`` by a binary search of every row
         at once: a row is non-increasing (strictly decreasing to 0, then padded with 0,
@@ -309,13 +292,10 @@ class Plan:
 
     @staticmethod
     def stack(plans: Sequence[Plan]) -> Plan:
-        """
-        Concatenate plans (any number of rows each) into one batch, padded to a common M.
+        """Concatenate plans (any number of rows each) into one batch, padded to a common M.
 
-        Raises
-        ------
-        ValueError
-            if ``plans`` is empty.
+        Raises:
+            ValueError: if ``plans`` is empty.
 
         """
         if len(plans) == 0:
@@ -338,26 +318,23 @@ class Plan:
 
 
 def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
-    """
-    Export a single-drop plan as plain Python lists and floats.
+    """Export a single-drop plan as plain Python lists and floats.
 
-    The keys are the field names of ``agas_msgs/PlannedTrajectory``: ``time_s``,
+    The keys are the field names of ``agas_msgs/PlannedTrajectory``: ``t_s``,
     ``altitude_m``, ``east_m``, ``north_m`` (lists, one entry per point from release to
     touchdown) and ``target_east_m``, ``target_north_m``, ``carp_east_m``,
     ``carp_north_m``, ``release_altitude_m`` (floats).  Values are float64 and
     round-trip exactly through :func:`plan_from_dict`.
 
-    Raises
-    ------
-    ValueError
-        if the plan holds more than one drop.
+    Raises:
+        ValueError: if the plan holds more than one drop.
 
     """
     if plan_row.n_drops != 1:
         raise ValueError(f'plan_to_dict needs a single-drop plan, got {plan_row.n_drops} drops')
     row = plan_row.row(0)
     return {
-        'time_s': row.t_s[0].tolist(),
+        't_s': row.t_s[0].tolist(),
         'altitude_m': row.altitude_m[0].tolist(),
         'east_m': row.east_m[0].tolist(),
         'north_m': row.north_m[0].tolist(),
@@ -370,17 +347,14 @@ def plan_to_dict(plan_row: Plan) -> dict[str, Any]:
 
 
 def plan_from_dict(data: Mapping[str, Any]) -> Plan:
-    """
-    Build a single-drop plan from the dictionary form of :func:`plan_to_dict`.
+    """Build a single-drop plan from the dictionary form of :func:`plan_to_dict`.
 
     Extra keys (header, origin, plan id, ...) are ignored.
 
-    Raises
-    ------
-    ValueError
-        naming the field, if a field is missing, empty, not numeric, not
-        finite, of a length different from ``altitude_m``, or if the altitudes are
-        not strictly decreasing from ``release_altitude_m`` to 0.
+    Raises:
+        ValueError: naming the field, if a field is missing, empty, not numeric, not
+            finite, of a length different from ``altitude_m``, or if the altitudes are
+            not strictly decreasing from ``release_altitude_m`` to 0.
 
     """
     points: dict[str, FloatArray] = {}
@@ -431,14 +405,14 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
             f'plan field release_altitude_m ({scalars["release_altitude_m"]!r}) differs from '
             f'altitude_m[0] ({altitude[0]!r})'
         )
-    if (np.diff(points['time_s']) < 0.0).any():
-        raise ValueError('plan field time_s is decreasing')
+    if (np.diff(points['t_s']) < 0.0).any():
+        raise ValueError('plan field t_s is decreasing')
     low_m, high_m = RELEASE_ALTITUDE_RANGE_M
     if not low_m <= scalars['release_altitude_m'] <= high_m:
         raise ValueError(f'plan field release_altitude_m ({scalars["release_altitude_m"]!r}) '
                          f'is outside [{low_m:g}, {high_m:g}] m')
-    if not (0.0 <= points['time_s'][0] and points['time_s'][-1] <= MAX_PLAN_DURATION_S):
-        raise ValueError(f'plan field time_s is outside [0, {MAX_PLAN_DURATION_S:g}] s')
+    if not (0.0 <= points['t_s'][0] and points['t_s'][-1] <= MAX_PLAN_DURATION_S):
+        raise ValueError(f'plan field t_s is outside [0, {MAX_PLAN_DURATION_S:g}] s')
     for name in ('east_m', 'north_m', 'target_east_m', 'target_north_m', 'carp_east_m',
                  'carp_north_m'):
         values_m = points[name] if name in points else np.array([scalars[name]])
@@ -452,7 +426,7 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
                          f'{miss_m:.1f} m from (target_east_m, target_north_m)')
     return Plan(
         altitude_m=altitude[None, :],
-        t_s=points['time_s'][None, :],
+        t_s=points['t_s'][None, :],
         east_m=points['east_m'][None, :],
         north_m=points['north_m'][None, :],
         release_altitude_m=np.array([scalars['release_altitude_m']]),
@@ -466,26 +440,20 @@ def resample_trajectory(
     pos_enu_m: ArrayLike,
     altitude_step_m: float = 1.0,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """
-    Resample a descending trajectory onto a fixed altitude grid.
+    """Resample a descending trajectory onto a fixed altitude grid.
 
     The grid is the release height (first point) followed by the multiples of
     ``altitude_step_m`` strictly below it down to 0.  Time and horizontal position are
     interpolated linearly in altitude.  Points where the trajectory does not descend
     (e.g. a first step at zero vertical speed) are dropped before interpolating.
 
-    Parameters
-    ----------
-    t_s
-        (K,) time since release, s.
-    pos_enu_m
-        (K, 3) position, ENU, m; height from release to exactly 0.
-    altitude_step_m
-        grid spacing, m.
+    Args:
+        t_s: (K,) time since release, s.
+        pos_enu_m: (K, 3) position, ENU, m; height from release to exactly 0.
+        altitude_step_m: grid spacing, m.
 
-    Returns
-    -------
-    ``(t_s, altitude_m, east_m, north_m)``, each (M,), from release to ground.
+    Returns:
+        ``(t_s, altitude_m, east_m, north_m)``, each (M,), from release to ground.
 
     """
     t = np.asarray(t_s, dtype=np.float64)
@@ -520,8 +488,7 @@ def make_plan(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan the reference trajectory and the CARP for one drop (N = 1).
+    """Plan the reference trajectory and the CARP for one drop (N = 1).
 
     The uncontrolled canopy is flown from ``(0, 0, release_altitude_m)`` through the
     forecast wind with the plant's equations of motion.  The wind depends on altitude
@@ -531,32 +498,21 @@ def make_plan(
     :func:`resample_trajectory`); its ground point is exactly the target and its release
     point exactly the CARP.
 
-    Parameters
-    ----------
-    canopy
-        canopy parameter set (``agas_sim_plant.canopy.CanopyParams``).
-    forecast_wind
-        forecast wind profile (``agas_sim_plant.wind.WindProfile``).
-    release_altitude_m
-        release height above the target ground, m (> 0).
-    target_en_m
-        target, ENU (east, north), m.
-    dt_s
-        integration step of the plant, s.
-    ground_msl_m
-        height of the target ground above mean sea level, m (atmosphere).
-    altitude_step_m
-        altitude spacing of the resampled plan, m.
+    Args:
+        canopy: canopy parameter set (``agas_sim_plant.canopy.CanopyParams``).
+        forecast_wind: forecast wind profile (``agas_sim_plant.wind.WindProfile``).
+        release_altitude_m: release height above the target ground, m (> 0).
+        target_en_m: target, ENU (east, north), m.
+        dt_s: integration step of the plant, s.
+        ground_msl_m: height of the target ground above mean sea level, m (atmosphere).
+        altitude_step_m: altitude spacing of the resampled plan, m.
 
-    Returns
-    -------
-    The single-drop plan.
+    Returns:
+        The single-drop plan.
 
-    Raises
-    ------
-    ValueError
-        if the release height or target is not finite and positive/finite,
-        or the flight does not reach the ground.
+    Raises:
+        ValueError: if the release height or target is not finite and positive/finite,
+            or the flight does not reach the ground.
 
     """
     release = float(release_altitude_m)
@@ -636,40 +592,28 @@ def make_plans(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan N drops at once: row i equals ``make_plan`` of drop i, to the bit.
+    """Plan N drops at once: row i equals ``make_plan`` of drop i, to the bit.
 
     The N uncontrolled flights are stepped together by one ``agas_sim_plant.plant.Plant``
     (no riser, no turn; every plant operation is element-wise per drop, so a row does not
     depend on the others; :func:`make_plan` is this with N = 1), then each is shifted and
     resampled as in :func:`make_plan` and the rows are stacked (padded).
 
-    Parameters
-    ----------
-    canopy
-        canopy parameter set, shared by the drops.
-    forecast_wind
-        forecast wind profile, one row per drop or a single row for all.
-    release_altitude_m
-        (N,) release heights above the target ground, m (> 0).
-    target_en_m
-        (2,) or (N, 2) targets, ENU (east, north), m.
-    dt_s
-        integration step of the plant, s.
-    ground_msl_m
-        height of the target ground above mean sea level, m.
-    altitude_step_m
-        altitude spacing of the resampled plans, m.
+    Args:
+        canopy: canopy parameter set, shared by the drops.
+        forecast_wind: forecast wind profile, one row per drop or a single row for all.
+        release_altitude_m: (N,) release heights above the target ground, m (> 0).
+        target_en_m: (2,) or (N, 2) targets, ENU (east, north), m.
+        dt_s: integration step of the plant, s.
+        ground_msl_m: height of the target ground above mean sea level, m.
+        altitude_step_m: altitude spacing of the resampled plans, m.
 
-    Returns
-    -------
-    The N-drop plan.
+    Returns:
+        The N-drop plan.
 
-    Raises
-    ------
-    ValueError
-        for a non-finite or non-positive release height, a bad target shape or value,
-        or a wind with neither N nor 1 rows.
+    Raises:
+        ValueError: for a non-finite or non-positive release height, a bad target shape or value,
+            or a wind with neither N nor 1 rows.
 
     """
     from agas_sim_plant.plant import Plant
@@ -718,8 +662,7 @@ def make_staged_plans(
     ground_msl_m: float = 0.0,
     altitude_step_m: float = 1.0,
 ) -> Plan:
-    """
-    Plan N drops of a descent in stages (``agas_guidance.descent.Descent``).
+    """Plan N drops of a descent in stages (``agas_guidance.descent.Descent``).
 
     A one-stage descent is :func:`make_plans` itself (bit-identical). Otherwise each stage
     is flown by its own uncontrolled :class:`agas_sim_plant.plant.Plant`, all N drops
@@ -731,11 +674,9 @@ def make_staged_plans(
     air density and wind.  The stages' flights are joined in time and the whole flight is
     shifted and resampled as in :func:`make_plans`: the CARP is the release point.
 
-    Raises
-    ------
-    ValueError
-        as :func:`make_plans`, and for a release height not above the first stage's
-        ``until_altitude_m``.
+    Raises:
+        ValueError: as :func:`make_plans`, and for a release height not above the first stage's
+            ``until_altitude_m``.
 
     """
     from agas_sim_plant.plant import Plant

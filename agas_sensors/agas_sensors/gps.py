@@ -107,11 +107,9 @@ import functools
 import math
 from typing import Any, Callable
 
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import NDArray
-
-FT_TO_M = 0.3048
-"""Metres per international foot."""
 
 # Tolerance used when mapping sample instants to 1 Hz model steps, in model steps.
 _STEP_EPSILON = 1e-9

@@ -53,6 +53,7 @@ from agas_common.conventions import (
 from agas_common.node_support import declare, run_node, stamp_to_ns
 from agas_guidance.guidance_law import GuidanceParams
 from agas_msgs.msg import GuidanceStatus, PlannedTrajectory, PlantState
+from agas_sensors.fix_messages import fix_geodetic
 from agas_sensors.geodesy import GeoOrigin
 from agas_tools.visualization import drop_markers, MarkerSpec, plan_path_enu_m
 from builtin_interfaces.msg import Time
@@ -151,7 +152,7 @@ class VisualizationNode(Node):
     def _on_plan(self, msg: PlannedTrajectory) -> None:
         try:
             origin = GeoOrigin(msg.origin_latitude_deg, msg.origin_longitude_deg,
-                               msg.origin_altitude_m)
+                               msg.origin_ellipsoid_height_m)
             points = plan_path_enu_m(msg.east_m, msg.north_m, msg.altitude_m)
         except ValueError as error:
             self.get_logger().warning(f'plan not shown: {error}')
@@ -159,7 +160,8 @@ class VisualizationNode(Node):
         self._plan, self._origin = msg, origin
         header = self._header(msg.header.stamp)
         self._plan_pub.publish(Path(header=header,
-                                    poses=[_pose(*p, header) for p in points]))
+                                    poses=[_pose(east, north, up, header)
+                                           for east, north, up in points]))
         self._publish_markers(msg.header.stamp)
 
     def _on_fix(self, msg: NavSatFix) -> None:
@@ -167,7 +169,7 @@ class VisualizationNode(Node):
         if self._origin is None or msg.status.status < NavSatStatus.STATUS_FIX \
                 or stamp_ns <= self._last_fix_ns:
             return  # no frame yet, no fix, or a fix already shown (a re-sent step)
-        enu = self._origin.geodetic_to_enu(msg.latitude, msg.longitude, msg.altitude)
+        enu = self._origin.geodetic_to_enu(*fix_geodetic(msg))
         east, north, up = (float(v) for v in enu[:3])
         if not all(math.isfinite(v) for v in (east, north, up)):
             return
@@ -226,17 +228,20 @@ class VisualizationNode(Node):
         if plan is None:
             return
         status = self._status
-        decided = status is not None and stamp_to_ns(status.header.stamp) >= 0 \
-            and math.isfinite(status.cone_radius_m)
+        planned_en_m: tuple[float, float] | None = None
+        altitude_m = cone_radius_m = error_m = math.nan  # no decision yet: nothing to show
+        if status is not None and stamp_to_ns(status.header.stamp) >= 0 \
+                and math.isfinite(status.cone_radius_m):
+            planned_en_m = (status.planned_east_m, status.planned_north_m)
+            altitude_m, cone_radius_m = status.altitude_m, status.cone_radius_m
+            error_m = status.error_m
         specs = drop_markers(
             target_en_m=(plan.target_east_m, plan.target_north_m),
             ground_radius_m=self._ground_radius_m,
             carp_en_m=(plan.carp_east_m, plan.carp_north_m),
             release_altitude_m=plan.release_altitude_m,
-            planned_en_m=(status.planned_east_m, status.planned_north_m) if decided else None,
-            altitude_m=status.altitude_m if decided else math.nan,
-            cone_radius_m=status.cone_radius_m if decided else math.nan,
-            error_m=status.error_m if decided else math.nan,
+            planned_en_m=planned_en_m, altitude_m=altitude_m, cone_radius_m=cone_radius_m,
+            error_m=error_m,
             landing_enu_m=self._landing_enu_m)
         self._markers_pub.publish(marker_array(specs, self._header(stamp)))
 

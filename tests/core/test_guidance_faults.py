@@ -1,5 +1,4 @@
-"""
-Guidance on real sensor data: data checks, fault bits, restart safety.
+"""Guidance on real sensor data: data checks, fault bits, restart safety.
 
 Facts checked: bad data never releases a riser and names its fault; the first good data
 afterwards is usable again and the fault clears by itself; a single outlier never moves
@@ -65,7 +64,7 @@ def track_enu_m(t_s: float) -> np.ndarray:
 
 
 def geo(enu_m: np.ndarray) -> tuple[float, float, float]:
-    """Return (lat_deg, lon_deg, alt_m) of an ENU position about ORIGIN."""
+    """Return (latitude_deg, longitude_deg, ellipsoid_height_m) of an ENU position about ORIGIN."""
     lat, lon, alt = ORIGIN.enu_to_geodetic(enu_m)
     return float(lat), float(lon), float(alt)
 
@@ -124,23 +123,24 @@ T_BAD = 5.0  # time of the injected bad fix, after good fixes at t = 0 .. 4
 
 def _bad_fix_cases() -> list[tuple[str, dict, Fault]]:
     lat, lon, alt = geo(track_enu_m(T_BAD))
-    base = {'status': 0, 'lat_deg': lat, 'lon_deg': lon, 'alt_m': alt, 'stamp_s': T_BAD,
+    base = {'status': 0, 'latitude_deg': lat, 'longitude_deg': lon, 'ellipsoid_height_m': alt,
+            'stamp_s': T_BAD,
             'now_s': T_BAD, 'enu_m': track_enu_m(T_BAD)}
     cases: list[tuple[str, dict[str, Any], Fault]] = [
         ('status NO_FIX', {'status': -1}, Fault.NO_FIX),
         ('status UNKNOWN (Jazzy default)', {'status': -2}, Fault.NO_FIX),
-        ('latitude 91', {'lat_deg': 91.0}, Fault.INVALID_FIX),
-        ('longitude -181', {'lon_deg': -181.0}, Fault.INVALID_FIX),
+        ('latitude 91', {'latitude_deg': 91.0}, Fault.INVALID_FIX),
+        ('longitude -181', {'longitude_deg': -181.0}, Fault.INVALID_FIX),
         ('ENU NaN', {'enu_m': np.array([np.nan, 0.0, 0.0])}, Fault.INVALID_FIX),
         ('stamp equal to the last accepted', {'stamp_s': T_BAD - 1.0}, Fault.STAMP_ORDER),
         ('stamp older than the last accepted', {'stamp_s': 2.5}, Fault.STAMP_ORDER),
         ('stamp 0.6 s in the future', {'stamp_s': T_BAD + 0.6}, Fault.STAMP_ORDER),
         ('stamp NaN', {'stamp_s': math.nan}, Fault.STAMP_ORDER),
         ('jump of 1 km', {'enu_m': track_enu_m(T_BAD) + [1000.0, 0.0, 0.0]}, Fault.FIX_JUMP),
-        ('NO_FIX and NaN altitude', {'status': -1, 'alt_m': math.nan},
+        ('NO_FIX and NaN altitude', {'status': -1, 'ellipsoid_height_m': math.nan},
          Fault.NO_FIX | Fault.INVALID_FIX),
     ]
-    for name in ('lat_deg', 'lon_deg', 'alt_m'):
+    for name in ('latitude_deg', 'longitude_deg', 'ellipsoid_height_m'):
         for value in (math.nan, math.inf, -math.inf):
             cases.append((f'{name} {value}', {name: value}, Fault.INVALID_FIX))
     return [(label, {**base, **change}, fault) for label, change, fault in cases]
@@ -237,7 +237,7 @@ def test_heading_missing_nan_stale_out_of_order_and_resume() -> None:
     assert heading.check(0.0) == HeadingVerdict(False, Fault.NO_HEADING, heading.check(0.0)
                                                 .heading_deg)
     assert math.isnan(heading.check(0.0).heading_deg)
-    # Outside [0, 360): refused (BAD_HEADING), not wrapped (issue 16).
+    # Outside [0, 360): refused (BAD_HEADING), not wrapped.
     for t, value in ((0.1, 370.0), (0.2, 720.0), (0.3, -720.0), (0.4, 1e300), (0.5, 360.0),
                      (0.6, -1e-9)):
         assert heading.update(value, t, t).faults == Fault.BAD_HEADING
@@ -286,7 +286,7 @@ def test_check_plan_accepts_a_good_plan() -> None:
     [({'east_m': None}, "'east_m' is missing"), ({'east_m': []}, "'east_m' is empty"),
      ({'north_m': [math.nan] * 101}, "'north_m' holds NaN"),
      ({'altitude_m': [0.0] * 101}, 'strictly decreasing'),
-     ({'time_s': [1.0, 2.0]}, "'time_s' has 2 points"),
+     ({'t_s': [1.0, 2.0]}, "'t_s' has 2 points"),
      ({'release_altitude_m': 'high'}, "'release_altitude_m' is not a number"),
      ({'carp_east_m': 10 ** 400}, 'OverflowError')],
 )
@@ -555,8 +555,7 @@ def same_state(a: GuidanceState, b: GuidanceState) -> bool:
                                     GuidanceParams(budget_inputs=12, enforce_budget=True)],
                          ids=['budget not enforced', 'budget of 12 enforced'])
 def test_faults_end_to_end(params: GuidanceParams) -> None:
-    """
-    Faults injected into a straight-line descent change the commands only where they must.
+    """Faults injected into a straight-line descent change the commands only where they must.
 
     The claim, precisely.  (1) On every faulty step nothing is released, the input count
     and the mode are NO_FIX.  (2) The command at a step is a function of the fix, the
@@ -606,8 +605,7 @@ def gas_spent(commands: np.ndarray) -> int:
 
 
 def test_restart_from_checkpoint_spends_no_gas_twice(tmp_path: Path) -> None:
-    """
-    A node killed mid-descent and restarted from its checkpoint decides as if never killed.
+    """A node killed mid-descent and restarted from its checkpoint decides as if never killed.
 
     The gas spent is counted from the published commands (the actuators hold the last one
     across the restart).  Restarting from the initial state instead forgets the inputs

@@ -3,9 +3,9 @@
 import math
 from typing import Any
 
+from agas_common.units import FT_TO_M
 from agas_sensors.gps import (
     COMPILED_FILTER_MIN_SERIES,
-    FT_TO_M,
     gps_error_sequence_enu_m,
     gps_error_sequences_enu_m,
     GpsSaOffParams,
