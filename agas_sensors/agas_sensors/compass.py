@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+import importlib
 import math
 from typing import Literal
 
@@ -171,6 +172,10 @@ class CompassErrorModel:
                 or self.noise.shape[0] != self.bias_deg.shape[0]:
             raise ValueError(f'bias_deg must be (N,) and noise (N, n_samples), got '
                              f'{self.bias_deg.shape} and {self.noise.shape}')
+        if self.params.dynamic_distribution == 'uniform':
+            # Load scipy.special with the model: a node pays for it while it starts, not
+            # at its first sample inside the lockstep.
+            importlib.import_module('scipy.special')
 
     @classmethod
     def draw(cls, rngs: Sequence[np.random.Generator], n_samples: int,
