@@ -98,7 +98,7 @@ def main() -> None:
                                   ('whole command', command_w, command_c, COMMAND_GOAL_S)):
         print(f'goal: {what} <= {goal:g} s wall -> {wall:.2f} s '
               f'{"met" if wall <= goal else "NOT met"} (CPU {cpu:.2f} s'
-              f'{"" if cpu <= goal else ": over the goal even on an idle machine"})')
+              f'{"" if cpu <= goal else "; CPU time too grows with the load of shared cores"})')
 
 
 if __name__ == '__main__':

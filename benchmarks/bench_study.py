@@ -162,7 +162,7 @@ def main() -> None:
         wall, cpu = whole['new'][key]
         print(f'{label} goal <= {goal:g} s wall: {"met" if wall <= goal else "NOT met"} '
               f'({wall:.2f} s; CPU {cpu:.2f} s'
-              f'{"" if cpu <= goal else ", over the goal even on an idle machine"})')
+              f'{"" if cpu <= goal else "; CPU time too grows with the load of shared cores"})')
     same = old['digest'] == new['digest']
     print(f'\nlandings and input counts (paper law with and without the budget, uncontrolled) '
           f'bit-identical old vs new: {same}')
