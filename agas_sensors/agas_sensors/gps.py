@@ -374,9 +374,10 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
     axis=1)`` without ``zi``), operation for operation: for every sample
     ``y[n] = z0 + b0 x[n]``, ``z_k = z_{k+1} + x[n] b_{k+1} - y[n] a_{k+1}`` and the last
     state ``x[n] b_m - y[n] a_m``, so that the results are equal to the bit
-    (``tests/core/test_sensors_gps.py`` checks it against scipy). Written in numpy, one
-    vectorized update per sample over the other axes, so that the sensor models do not
-    import ``scipy.signal`` (a third of a second).
+    (``tests/core/test_sensors_gps.py`` checks both paths against scipy). A few series (a
+    node's one drop) run in numpy, one vectorized update per sample; from
+    :data:`COMPILED_FILTER_MIN_SERIES` series on (a batch) the loop runs compiled. Either
+    way the sensor models do not import ``scipy.signal`` (a third of a second).
 
     Args:
         numerator: b, descending powers of z, as long as ``denominator``.
