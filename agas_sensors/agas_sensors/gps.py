@@ -494,6 +494,8 @@ def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator],
     sa_on_flags = np.asarray(sa_on, dtype=bool).reshape(-1)
     if sa_on_flags.shape[0] != len(rngs):
         raise ValueError(f'sa_on has {sa_on_flags.shape[0]} entries for {len(rngs)} rngs')
+    if isinstance(n_samples, np.ndarray):  # counts as an array: the same as a list
+        n_samples = n_samples.tolist()
     if isinstance(n_samples, Sequence):
         given = list(n_samples)
         if len(given) != len(rngs):
