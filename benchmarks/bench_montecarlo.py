@@ -1,6 +1,6 @@
 """Benchmark: the 600-drop study in one process, and the whole `agas montecarlo` command.
 
-Goals (issue 14, item 1): the study itself (plans + controlled + uncontrolled flights,
+Goals: the study itself (plans + controlled + uncontrolled flights,
 600 drops) <= 1.0 s; the whole `agas montecarlo --runs 600 --seed 1 --out DIR` command,
 plots included, <= 2.5 s wall. Prints, with wall and CPU time (a loaded machine stretches
 the wall time, much less the CPU time) and the load average:
