@@ -59,6 +59,9 @@ TOPIC_VIS_TRACK = 'visualization/track'
 TOPIC_VIS_TRUTH_TRACK = 'visualization/truth_track'
 TOPIC_VIS_POSITION = 'visualization/position'
 TOPIC_VIS_MARKERS = 'visualization/markers'
+TOPIC_ARM = 'guidance/arm'
+TOPIC_RECORDER_ACK = 'recorder/recorded'
+TOPIC_ROSOUT = '/rosout'
 
 FRAME_MAP = 'map'
 """Frame of the visualization streams: the plan's ENU frame (REP-103 ``map``)."""
@@ -142,6 +145,15 @@ VIEW_TOPICS = {
 
 #: Every stream a recording (and the live Foxglove server) carries: the loop's, then the view's.
 RECORDED_TOPICS = {**GRAPH_TOPICS, **VIEW_TOPICS}
+
+#: Topic -> type name of the graph's other topics: the guidance's arm signal, the
+#: recorder's step acknowledgement (``agas sitl --record``) and the nodes' log. Not
+#: recorded; the live Foxglove server advertises them before any client connects.
+AUXILIARY_TOPICS = {
+    TOPIC_ARM: 'std_msgs/msg/Bool',
+    TOPIC_RECORDER_ACK: 'std_msgs/msg/Header',
+    TOPIC_ROSOUT: 'rcl_interfaces/msg/Log',
+}
 
 
 def qualified(topic: str, namespace: str = NAMESPACE) -> str:

@@ -77,6 +77,7 @@ from agas_common.conventions import (
     QOS_LOCKSTEP,
     QOS_PLAN_SUBSCRIPTION,
     QOS_SENSOR,
+    TOPIC_ARM,
     TOPIC_FIX,
     TOPIC_HEADING,
     TOPIC_PLAN,
@@ -246,7 +247,7 @@ class GuidanceNodeConfig:
     touchdown_confirm_s: float = FlightPhaseParams.touchdown_confirm_s
     max_plan_distance_m: float = FlightPhaseParams.max_plan_distance_m
     arm_at_start: str = 'lockstep'
-    arm_topic: str = 'guidance/arm'
+    arm_topic: str = TOPIC_ARM
     max_fix_age_s: float = DataCheckParams.max_fix_age_s
     max_horizontal_sd_m: float = DataCheckParams.max_horizontal_sd_m
     height_margin_m: float = DataCheckParams.height_margin_m

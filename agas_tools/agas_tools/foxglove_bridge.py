@@ -37,7 +37,12 @@ import functools
 import threading
 from typing import Any
 
-from agas_common.conventions import qualified, RECORDED_TOPICS, TOPIC_CLOCK
+from agas_common.conventions import (
+    AUXILIARY_TOPICS,
+    qualified,
+    RECORDED_TOPICS,
+    TOPIC_CLOCK,
+)
 from agas_common.node_support import ConfigError, declare, run_node
 from agas_tools.bag import (
     message_definition,
@@ -116,7 +121,8 @@ class FoxgloveBridgeNode(Node):
         self._topics: dict[str, BridgedTopic] = {}
         self._refused: set[str] = set()
         capabilities = [Capability.Time] if self._sim_time else []
-        for relative, (type_name, _qos) in RECORDED_TOPICS.items():
+        known = {relative: type_name for relative, (type_name, _qos) in RECORDED_TOPICS.items()}
+        for relative, type_name in {**known, **AUXILIARY_TOPICS}.items():
             self._channel(qualified(relative, self.get_namespace()), type_name)
         self._discover()
         try:

@@ -43,6 +43,7 @@ from agas_common.conventions import (
     TOPIC_FIX,
     TOPIC_HEADING,
     TOPIC_PLAN,
+    TOPIC_RECORDER_ACK,
     TOPIC_RISER_COMMAND,
     TOPIC_STATUS,
     TOPIC_TRUTH,
@@ -84,7 +85,7 @@ RECORDER_MODULE = 'agas_tools.recorder_node'
 STARTUP_TIMEOUT_S = 60.0
 """Longest wall time to the first step (processes, planning, discovery), at least the
 stall timeout: a loaded machine may take many seconds to start six Python processes."""
-RECORDER_ACK_TOPIC = 'recorder/recorded'
+RECORDER_ACK_TOPIC = TOPIC_RECORDER_ACK
 """With ``--record``: the recorder acknowledges each recorded step here and the plant does
 not integrate past a step it has not acknowledged (recorder ``ack_topic``, plant
 ``step_ack_topic``), so a SIGKILLed recorder loses at most one step of sim time."""
