@@ -101,6 +101,7 @@ def _frozen_2d(name: str, value: ArrayLike) -> FloatArray:
 _DIRECT_COUNT_MAX_DROPS = 8
 """Up to this many plans, ``Plan._count_above`` counts directly instead of searching."""
 
+
 @dataclass(frozen=True)
 class Plan:
     """Planned trajectories of N drops, one row per drop, M points per row (padded).
