@@ -1,6 +1,6 @@
 """Bags tier: a drop flown with another guidance law records it, and replays with it.
 
-One drop is flown with ``agas sitl --law wind_ipp`` and recorded. Checked: the law's name,
+One drop is flown with ``agas sitl --law wind_hold`` and recorded. Checked: the law's name,
 parameters and version are in the bag's ``agas_run`` metadata and in every
 ``GuidanceStatus`` (with the law's diagnostics); ``agas replay --check`` with no law
 option replays with the recorded law and every command matches; ``--law`` replays the same
@@ -25,7 +25,7 @@ from support.bags import read_with_mcap
 from support.recording import poll
 
 SEED = 2
-LAW = 'wind_ipp'
+LAW = 'wind_hold'
 
 
 @pytest.fixture(scope='module')

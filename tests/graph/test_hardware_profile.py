@@ -16,8 +16,9 @@ one per heading form. Checked:
   command equals the RiserCommand the simulated graph recorded for the same data;
 * a guidance node SIGKILLed mid-drop is restarted by ``agas fly`` and resumes from its
   checkpoint: the same input count, no riser counted twice, every later command equal to
-  the core's decision from the checkpointed state; with the paper's law and with
-  ``--law wind_ipp`` (whose wind-filter state is in the checkpoint);
+  the core's decision from the checkpointed state (and from the observations of the
+  decisions the restarted node made before the listener heard it); with the paper's law
+  and with ``--law wind_hold`` (whose wind- and turn-filter state is in the checkpoint);
 * a plan for another target, a malformed plan file and a checkpoint path that cannot be
   written are refused at start-up with one line and exit code 2, and a plan for another
   target arriving on the wire is reported BAD_PLAN without a command.
@@ -41,7 +42,7 @@ from typing import Any, Callable, Iterator
 
 from agas_common.node_support import EXIT_CONFIG_ERROR, ns_to_stamp, stamp_to_ns
 from agas_guidance.controller import GuidanceController
-from agas_guidance.guidance_law import GuidanceParams, GuidanceState
+from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.laws import get_law
 from agas_guidance.persistence import GuidanceCheckpoint, plan_digest, state_from_checkpoint
 from agas_guidance.plan_messages import PlanRecord, read_plan_file, write_plan_file
@@ -443,16 +444,17 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
 
 
 @pytest.mark.parametrize(('law', 'checkpoint_mode'), (
-    ('paper', 'given'), ('wind_ipp', 'default'), ('paper', 'corrupt')))
+    ('paper', 'given'), ('wind_hold', 'default'), ('paper', 'corrupt')))
 def test_killed_guidance_resumes_from_its_checkpoint(
         ros_sandbox: RosSandbox, listener_node, drop: Drop, tmp_path: Path, law: str,
         checkpoint_mode: str) -> None:
     """SIGKILL mid-drop: agas fly restarts it; same input count, nothing counted twice.
 
-    With ``--law wind_ipp`` the law flies on the driver topics and its own state (the wind
-    filter) is checkpointed: the restarted node decides as the core resumed from it; that
-    run uses the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in
-    the run directory). ``corrupt``: the checkpoint is corrupted while the node is down
+    With ``--law wind_hold`` the law flies on the driver topics and its own state (the wind
+    and turn-rate filters) is checkpointed: the restarted node decides as the core resumed
+    from it (and fed the fixes it decided before the listener heard it); that run uses
+    the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in the run
+    directory). ``corrupt``: the checkpoint is corrupted while the node is down
     (issue 16): the restarted node moves it aside and resumes with the input count agas
     fly heard; agas fly flies on. That run also has an intruder publish another plan
     (the same target, the track shifted 300 m) and a riser command: the pinned plan flies
@@ -541,41 +543,48 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         (i, after[i].status.fault_text) for i in faulty]
     assert all(after[i].status.faults == GuidanceStatus.FAULT_NO_HEADING for i in faulty)
     # The core, resumed from the checkpoint, fed what the restarted node decided: the same
-    # commands. The first one counts only risers not already released.
-    # Known gap (open): for wind_ipp, whose filter integrates every observation, this
-    # comparison diverged on about 1 run in 3 under load a dozen decisions after the
-    # restart; until that is explained it is asserted for the paper law only, and wind_ipp
-    # is held to the restart's books below (same law, inputs resumed, none counted twice).
+    # commands, for any law (a stateful law's filter included). A decision the restarted
+    # node publishes before this listener has matched its new publisher is lost (volatile
+    # QoS); its observation still went into the node's law state. So the node decided the
+    # fixes sent after the kill up to the first decision heard: some of the last of them
+    # were valid (the first ones may lack a heading, which changes no law state). The core
+    # is replayed from the checkpoint with each possible count of such lost valid fixes,
+    # and one count must give every decision heard, release for release.
     record = read_plan_file(drop.plan_file)
-    core = GuidanceController(record.plan, record.origin, GuidanceParams(),
-                              state=state_from_checkpoint(saved, get_law(law)), law=law)
     fixes = drop.data.fixes
-    # A decision the restarted node publishes before this listener has matched its new
-    # publisher is lost (volatile QoS): when the first decision seen does not follow from
-    # the checkpoint, the core is re-seeded from that decision's reported state (the paper
-    # law's whole state: hysteresis, risers, inputs) and every later decision must follow.
-    reseeded = False
-    for i, d in enumerate(after if law == 'paper' else ()):
-        k = sent[d.stamp_ns]['step']
-        valid = d.status.faults == 0
-        before_state = core.state
-        decision = core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
-                               [d.status.heading_deg], valid=[valid], t_s=d.stamp_ns / 1e9)
-        if i == 0 and d.inputs_used != int(decision.inputs_used[0]):
-            assert d.inputs_used > int(before_state.inputs_used[0]), (i, k)  # nothing lost
-            core.state = GuidanceState(control_on=np.array([d.status.control_on]),
-                                       released=np.array([d.released]),
-                                       inputs_used=np.array([d.inputs_used]))
-            reseeded = True
-            continue
-        assert d.released == tuple(bool(v) for v in decision.released[0]), (i, k)
-        assert d.inputs_used == int(decision.inputs_used[0]), (i, k)
-        assert not valid or d.status.heading_deg == drop.heading_deg[k], (i, k)
+    unheard = sorted(stamp for stamp in sent if killed_ns < stamp < after[0].stamp_ns)
+
+    def replay(lost: int) -> int | None:
+        """Return the first heard decision the core gets wrong (None: all right)."""
+        core = GuidanceController(record.plan, record.origin, GuidanceParams(),
+                                  state=state_from_checkpoint(saved, get_law(law)), law=law)
+        for stamp in unheard[len(unheard) - lost:]:
+            k = sent[stamp]['step']
+            core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
+                        [drop.heading_deg[k]], valid=[True], t_s=stamp / 1e9)
+        for i, d in enumerate(after):
+            k = sent[d.stamp_ns]['step']
+            valid = d.status.faults == 0
+            decision = core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
+                                   [d.status.heading_deg], valid=[valid], t_s=d.stamp_ns / 1e9)
+            if (d.released != tuple(bool(v) for v in decision.released[0])
+                    or d.inputs_used != int(decision.inputs_used[0])
+                    or (valid and d.status.heading_deg != drop.heading_deg[k])):
+                return i
+        return None
+
+    wrong = {lost: replay(lost) for lost in range(len(unheard) + 1)}
+    lost = next((count for count, first_wrong in wrong.items() if first_wrong is None), None)
+    assert lost is not None, (f'no count of lost decisions among {len(unheard)} fixes '
+                              f"sent before the first heard gives the node's commands "
+                              f'(first wrong decision per count: {wrong})')
     first = after[0]
     print(f'restart: no command for {(first.stamp_ns - last.stamp_ns) / 1e9:.2f} s of wall '
-          f'time ({len(faulty)} decisions without a heading after it)')
+          f'time ({len(faulty)} decisions without a heading after it; {lost} of the '
+          f'{len(unheard)} fixes sent before the first decision heard were decided validly; '
+          f'without them the core would first differ at decision {wrong[0]})')
     new_risers = sum(n and not p for n, p in zip(first.released, saved.released))
-    if law == 'paper' and not reseeded:  # see the known gap above
+    if lost == 0:  # the first decision heard is the first the restarted node made validly
         assert first.inputs_used == saved.inputs_used + new_risers
     assert min(d.inputs_used for d in after) >= saved.inputs_used
 

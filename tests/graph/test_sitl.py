@@ -1,7 +1,7 @@
 """Node-graph tier: `agas sitl` end to end.
 
 * Equivalence (the core acceptance test): for three seeds, with the paper's law and with
-  ``wind_ipp`` (and the example plug-in law on one), the node graph lands where
+  ``wind_hold`` (and the example plug-in law and ``wind_ipp`` on one), the node graph lands where
   ``agas_guidance.batch.fly([draw_scenario(seed)], law=...)`` lands (within 0.01 m), with
   the same number of inputs and the same riser command at every control step.
 * A node killed mid-flight (SIGKILL the guidance) or a stalled one (SIGSTOP the GPS
@@ -33,12 +33,12 @@ EQUIVALENCE_SEEDS = (1, 2, 9)
 """SA off / 19 inputs, SA on / 9 inputs, SA off / 34 inputs over 194 s."""
 
 EQUIVALENCE_CASES = ([('paper', seed, False) for seed in EQUIVALENCE_SEEDS]
-                     + [('wind_ipp', seed, False) for seed in EQUIVALENCE_SEEDS]
+                     + [('wind_hold', seed, False) for seed in EQUIVALENCE_SEEDS]
                      + [('example_proportional', 1, False), ('wind_ipp', 2, True)])
-"""The paper's law, the wind-estimating law (its filter state must evolve identically in
-the node, N = 1, and in the batch engine) and the plug-in of examples/agas_example_law,
-found by its entry point in both processes; and one drop with every node in one process
-(``--compose``: SA on, the stateful law)."""
+"""The paper's law, the best wind-estimating law (its wind, turn-rate and fix-noise filters
+must evolve identically in the node, N = 1, and in the batch engine) and the plug-in of
+examples/agas_example_law, found by its entry point in both processes; and one drop with
+every node in one process (``--compose``: SA on, the other stateful law, ``wind_ipp``)."""
 
 LANDING_TOLERANCE_M = 0.01
 
