@@ -8,6 +8,15 @@ bootstrap CI, mean and p90 miss, inputs mean / max), and the law under test's fi
 forecast-age bin and by SA on / off; then PASS / FAIL per criterion. Not a test (no
 timing is asserted); the wall time of each law's drops is printed.
 
+What selective availability (SA) leaves to a law: the SA-on drops are flown again with
+the law under test and an SA error of practically zero (the ARMAX input sd set to 1e-9 m),
+which gives the law's own guidance error ``g`` on those drops; the SA error ``c`` of each
+drop's own GPS sequence at its last fix before touchdown is an offset of the fix that the
+law cannot observe (it moves the fix, not the canopy).  Printed: the SA-on CEP as flown,
+with no SA error, of ``c`` alone, and of ``g - c`` (a drop steered as well as with no SA
+error and ending with the fix's SA offset), and the all-drop CEP with the SA-on misses
+replaced by ``|g - c|``: what removing every SA effect but the offset would reach.
+
 wind_hold's defaults were calibrated on seeds 11 and 12 (``--seeds 11 12 --runs 200``);
 seeds 1, 2 and 3 are its validation. Run:
 
@@ -18,12 +27,53 @@ from __future__ import annotations
 
 import argparse
 
+from agas_guidance.batch import fly
+from agas_guidance.guidance_law import GuidanceParams
+from agas_guidance.model_params import ModelParams
+from agas_guidance.scenario import DropScenario
+from agas_sensors.gps import gps_error_sequence_enu_m, GpsSaOnParams
 from agas_sim_plant.actuators import GAS_BUDGET_INPUTS
 from agas_tools.compare import format_table, run_comparison
 import numpy as np
+from numpy.typing import NDArray
 
 CEP_GOAL_M = 50.0
 """The paper's design goal: 50 m CEP."""
+
+
+NO_SA = ModelParams(gps_sa_on=GpsSaOnParams(input_noise_sd_m=1e-9))
+"""The GPS models with the SA-on error practically zero (the sd must be > 0)."""
+
+
+def sa_offset_at_touchdown_en_m(scenario: DropScenario, flight_time_s: float
+                                ) -> NDArray[np.float64]:
+    """Return the (east, north) SA error of the drop's last fix before touchdown, m."""
+    period_s = scenario.config.control_period_s
+    error = gps_error_sequence_enu_m(np.random.default_rng(scenario.gps_seed),
+                                     scenario.n_sensor_samples, scenario.sa_on, period_s)
+    k = min(int(flight_time_s // period_s), scenario.n_sensor_samples - 1)
+    return np.asarray(error[k, :2], dtype=np.float64)
+
+
+def print_sa_floor(law: str, scenarios: list[DropScenario], miss_m: NDArray[np.float64],
+                   flight_time_s: NDArray[np.float64]) -> None:
+    """Print what the SA offset at touchdown leaves to ``law`` (module docstring)."""
+    on = np.flatnonzero([s.sa_on for s in scenarios])
+    if on.size == 0:
+        return
+    picked = [scenarios[i] for i in on]
+    clean = fly(picked, law=law, guidance=GuidanceParams(enforce_budget=True), models=NO_SA)
+    g = clean.landing_en_m - clean.target_en_m
+    c = np.array([sa_offset_at_touchdown_en_m(s, float(t))
+                  for s, t in zip(picked, flight_time_s[on])])
+    floor = np.hypot(*(g - c).T)
+    mixed = miss_m.copy()
+    mixed[on] = floor
+    print(f'\n{law}, SA-on drops ({on.size}): CEP as flown {np.median(miss_m[on]):.1f} m; '
+          f'with no SA error {np.median(clean.miss_m):.1f} m; SA offset at touchdown alone '
+          f'{np.median(np.hypot(*c.T)):.1f} m; guidance of no SA error + that offset '
+          f'{np.median(floor):.1f} m')
+    print(f'{law}, all drops, SA-on misses replaced by the latter: CEP {np.median(mixed):.1f} m')
 
 
 def main() -> int:
@@ -35,6 +85,8 @@ def main() -> int:
     parser.add_argument('--reference', default='paper', help='the reference law')
     parser.add_argument('--also', nargs='*', default=['wind_ipp'],
                         help='other laws flown on the same drops (table only)')
+    parser.add_argument('--no-sa-floor', dest='sa_floor', action='store_false',
+                        help='skip the SA-on drops flown again without SA error')
     args = parser.parse_args()
     verdicts: list[tuple[int, bool, bool, float, int]] = []
     for seed in args.seeds:
@@ -55,6 +107,8 @@ def main() -> int:
         for law in comparison.laws:
             print(f'  wall {law}: {comparison.wall_s[law]:.1f} s for {args.runs} drops')
         result = comparison.results[args.law]
+        if args.sa_floor:
+            print_sa_floor(args.law, comparison.scenarios, result.miss_m, result.flight_time_s)
         cep = float(np.median(result.miss_m))
         most = int(result.inputs_used.max())
         verdicts.append((seed, cep <= CEP_GOAL_M, most <= GAS_BUDGET_INPUTS, cep, most))

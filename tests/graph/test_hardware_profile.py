@@ -545,46 +545,57 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     # The core, resumed from the checkpoint, fed what the restarted node decided: the same
     # commands, for any law (a stateful law's filter included). A decision the restarted
     # node publishes before this listener has matched its new publisher is lost (volatile
-    # QoS); its observation still went into the node's law state. So the node decided the
-    # fixes sent after the kill up to the first decision heard: some of the last of them
-    # were valid (the first ones may lack a heading, which changes no law state). The core
-    # is replayed from the checkpoint with each possible count of such lost valid fixes,
-    # and one count must give every decision heard, release for release.
+    # QoS), but its observation went into the node's law state. So the node decided some
+    # of the last fixes sent after the kill before the first decision heard: the first of
+    # them perhaps without a heading yet (invalid: it pressurizes every riser, the rest of
+    # a law's state stays), the others valid. The core is replayed from the checkpoint for
+    # each such count (with or without an invalid decision before the valid ones), and one
+    # must give every decision heard, release for release.
     record = read_plan_file(drop.plan_file)
     fixes = drop.data.fixes
     unheard = sorted(stamp for stamp in sent if killed_ns < stamp < after[0].stamp_ns)
 
-    def replay(lost: int) -> int | None:
+    def replay(lost: int, invalid_first: bool) -> int | None:
         """Return the first heard decision the core gets wrong (None: all right)."""
         core = GuidanceController(record.plan, record.origin, GuidanceParams(),
                                   state=state_from_checkpoint(saved, get_law(law)), law=law)
-        for stamp in unheard[len(unheard) - lost:]:
+        start = len(unheard) - lost
+        for j, stamp in enumerate(unheard[start - int(invalid_first):], start - invalid_first):
             k = sent[stamp]['step']
+            valid = j >= start
             core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
-                        [drop.heading_deg[k]], valid=[True], t_s=stamp / 1e9)
+                        [drop.heading_deg[k] if valid else math.nan], valid=[valid],
+                        t_s=stamp / 1e9)
         for i, d in enumerate(after):
             k = sent[d.stamp_ns]['step']
             valid = d.status.faults == 0
             decision = core.decide([fixes.lat_deg[k]], [fixes.lon_deg[k]], [fixes.alt_m[k]],
                                    [d.status.heading_deg], valid=[valid], t_s=d.stamp_ns / 1e9)
             if (d.released != tuple(bool(v) for v in decision.released[0])
-                    or d.inputs_used != int(decision.inputs_used[0])
-                    or (valid and d.status.heading_deg != drop.heading_deg[k])):
+                    or d.inputs_used != int(decision.inputs_used[0])):
                 return i
         return None
 
-    wrong = {lost: replay(lost) for lost in range(len(unheard) + 1)}
-    lost = next((count for count, first_wrong in wrong.items() if first_wrong is None), None)
+    wrong = {(lost, invalid_first): replay(lost, invalid_first)
+             for lost in range(len(unheard) + 1) for invalid_first in (False, True)
+             if lost + invalid_first <= len(unheard)}
+    lost, invalid_first = next((key for key, first_wrong in wrong.items()
+                                if first_wrong is None), (None, False))
     assert lost is not None, (f'no count of lost decisions among {len(unheard)} fixes '
                               f"sent before the first heard gives the node's commands "
-                              f'(first wrong decision per count: {wrong})')
+                              f'(first wrong decision per count, invalid first: {wrong})')
+    paired = [(i, d.status.heading_deg, drop.heading_deg[sent[d.stamp_ns]['step']])
+              for i, d in enumerate(after) if d.status.faults == 0]
+    assert all(used == recorded for _, used, recorded in paired), [
+        p for p in paired if p[1] != p[2]]  # each fix decided with its own step's heading
     first = after[0]
     print(f'restart: no command for {(first.stamp_ns - last.stamp_ns) / 1e9:.2f} s of wall '
           f'time ({len(faulty)} decisions without a heading after it; {lost} of the '
-          f'{len(unheard)} fixes sent before the first decision heard were decided validly; '
-          f'without them the core would first differ at decision {wrong[0]})')
+          f'{len(unheard)} fixes sent before the first decision heard were decided validly '
+          f'{"after an invalid one " if invalid_first else ""}before it; without them the '
+          f'core would first differ at decision {wrong[(0, False)]})')
     new_risers = sum(n and not p for n, p in zip(first.released, saved.released))
-    if lost == 0:  # the first decision heard is the first the restarted node made validly
+    if lost == 0 and not invalid_first:  # the first decision heard is the node's first
         assert first.inputs_used == saved.inputs_used + new_risers
     assert min(d.inputs_used for d in after) >= saved.inputs_used
 
