@@ -14,6 +14,9 @@ differently:
    wandering error (SA on: about 5 m); above ``noise_threshold_m`` the fixes are noisy
    and the filter uses ``alpha`` / ``beta``, else the faster
    ``alpha_smooth_fix`` / ``beta_smooth_fix``, which follow a smooth fix closely.
+   While the fixes are noisy the impact is predicted from the filtered position, not
+   from the latest fix (``smooth_noisy_fix``): the fix's white noise (about 10 m per
+   axis) then no longer moves the predicted miss across the thresholds of step 5.
 4. **Which riser.**  Each riser drives the canopy opposite to itself; its drive
    direction turns with the canopy.  The turn rate is estimated from successive compass
    headings (a first-order filter, gain ``turn_gain``).  A riser's worth is its mean
@@ -46,12 +49,25 @@ first value.  ``noise_threshold_m`` lies between the second-difference RMS measu
 seed 11 from the tenth fix on (SA on: 99 % below 6.5 m; SA off: 99 % above 10.9 m).
 ``alpha`` and the rest of the estimator are ``wind_ipp``'s (calibrated there on seed 1).
 
+``smooth_noisy_fix`` (True) was chosen later on seeds 11-14, 300 drops each, budget
+enforced: mean CEP 49.1 m against 50.1 m without it, inputs 10.1 against 12.0 mean
+(``ground_on_m``, ``off_m``, ``scarcity``, ``min_t_go_s``, ``glide_gain``,
+``turn_gain`` and ``alpha`` were tried there too, one at a time on 200 or 300 drops per
+seed, and moved the mean CEP by less than 1.5 m; they were left).
+
 Seeds 1, 2 and 3 were not used to choose any of them: they are the validation.  On them
-(600 drops each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 50.0
-(50.03) / 55.2 / 53.9 m (``wind_ipp`` 52.5 / 61.4 / 59.0 m, the paper's law 71.6 / 81.7
-/ 76.8 m), at most 25 inputs: the paper's 50 m goal is not met.  The remaining miss is
-mostly SA-on drops (CEP 62-74 m against 33-34 m with SA off) and old forecasts (4-6 h:
-66-109 m).
+(600 drops each, budget enforced, ``python benchmarks/bench_laws.py``) the CEP is 48.8 /
+55.1 / 54.9 m with 10.2 / 10.0 / 9.7 inputs on average (without ``smooth_noisy_fix``:
+50.0 / 55.2 / 53.9 m, 11.8 inputs on seed 1; ``wind_ipp`` 52.5 / 61.4 / 59.0 m, the
+paper's law 71.6 / 81.7 / 76.8 m), at most 25 inputs: the paper's 50 m goal is met on
+seed 1 only.  The remaining miss is mostly SA-on drops (CEP 62-74 m against 30-34 m
+with SA off) and old forecasts.  Most of the SA-on miss cannot be steered away: the SA
+error of the last fix (38-39 m CEP by itself) moves the fix, not the canopy, and the law
+cannot observe it.  ``bench_laws.py`` flies the SA-on drops again with no SA error (CEP
+24-27 m) and adds each drop's own SA error at touchdown: 57-61 m, and with those misses
+in place of the SA-on ones the all-drop CEP would be 47.8 / 48.1 / 50.3 m.  Better SA
+handling (the vertical SA error, the wander) can therefore gain at most about 1-7 m of
+CEP; the rest must come from the guidance error itself.
 """
 
 from __future__ import annotations
@@ -106,6 +122,9 @@ class WindHoldParams(WindEstimatorParams):
     """fixes are noisy when the filtered RMS of their second difference exceeds this, m."""
     noise_gain: float = 0.1
     """gain of the filter on the squared second difference of the fixes, (0, 1]."""
+    smooth_noisy_fix: bool = True
+    """predict from the filtered position while the fixes are noisy (the latest fix
+    while they are smooth); ``smooth_position`` predicts from it always."""
     budget_inputs: int = GAS_BUDGET_INPUTS
     enforce_budget: bool = False
 
@@ -228,7 +247,8 @@ class WindHoldLaw(Law):
             noisy = noise_ms > params.noise_threshold_m ** 2
             gains = (np.where(noisy, params.alpha, params.alpha_smooth_fix),
                      np.where(noisy, params.beta, params.beta_smooth_fix))
-        est = estimate(state, obs, plan, params, gains)
+        est = estimate(state, obs, plan, params, gains,
+                       (noisy & params.smooth_noisy_fix) | params.smooth_position)
         ok = est.ok
         with np.errstate(all='ignore'):
             # Turn rate from successive headings.

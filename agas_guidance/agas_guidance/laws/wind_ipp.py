@@ -264,15 +264,16 @@ class Estimate:
 
 
 def estimate(state: WindIppState, obs: Observation, plan: Plan,
-             params: WindEstimatorParams, gains: tuple[FloatArray, FloatArray] | None = None
-             ) -> Estimate:
+             params: WindEstimatorParams, gains: tuple[FloatArray, FloatArray] | None = None,
+             smooth_rows: BoolArray | None = None) -> Estimate:
     """
     Run steps 1-3 of the module docstring: wind filter, corrected profile, impact point.
 
     ``state`` needs the fields ``released``, ``initialized``, ``t_last_s``, ``pos_en_m``,
     ``wind_en_m_s`` and ``glide_body`` of :class:`WindIppState`.  ``gains``, if given, are
     per-row filter gains ``(alpha (N,), beta (N,))`` in place of ``params.alpha`` and
-    ``params.beta``.
+    ``params.beta``; ``smooth_rows``, if given, (N,) rows that predict from the filtered
+    position (in place of ``params.smooth_position``).
     """
     n = obs.n_drops
     alpha = params.alpha if gains is None else gains[0][:, None]
@@ -343,7 +344,8 @@ def estimate(state: WindIppState, obs: Observation, plan: Plan,
         mean_descent = np.where(t_go > 0.0, altitude / np.maximum(t_go, 1e-6),
                                 descent_m_s)
         t_bias = (corr / np.maximum(mean_descent, 0.1)) * (1.0 - np.exp(-altitude / corr))
-        base = np.where(params.smooth_position, pos, fix[:, :2])
+        smooth = params.smooth_position if smooth_rows is None else smooth_rows[:, None]
+        base = np.where(smooth, pos, fix[:, :2])
         pip = (base + params.glide_gain * glide_en * params.tau_off_s
                + (plan_ground - planned) + params.bias_gain * bias * t_bias[:, None])
         miss = pip - plan.target_en_m
