@@ -17,7 +17,8 @@ with no SA error, of ``c`` alone, and of ``g - c`` (a drop steered as well as wi
 error and ending with the fix's SA offset), and the all-drop CEP with the SA-on misses
 replaced by ``|g - c|``: what removing every SA effect but the offset would reach.
 
-wind_hold's defaults were calibrated on seeds 11 and 12 (``--seeds 11 12 --runs 200``);
+wind_hold's defaults were calibrated on seeds 11 and 12 (``--seeds 11 12 --runs 200``) and
+its ``smooth_noisy_fix`` on seeds 11-14 (300 drops each);
 seeds 1, 2 and 3 are its validation. Run:
 
     source scripts/env.sh && python benchmarks/bench_laws.py [--runs 600] [--seeds 1 2 3]
