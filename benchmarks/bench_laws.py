@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import argparse
 
-from agas_guidance.batch import fly
+from agas_guidance.batch import simulate_drops
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import DropScenario
@@ -63,7 +63,8 @@ def print_sa_floor(law: str, scenarios: list[DropScenario], miss_m: NDArray[np.f
     if on.size == 0:
         return
     picked = [scenarios[i] for i in on]
-    clean = fly(picked, law=law, guidance=GuidanceParams(enforce_budget=True), models=NO_SA)
+    clean = simulate_drops(picked, law=law, guidance=GuidanceParams(enforce_budget=True),
+                           models=NO_SA)
     g = clean.landing_en_m - clean.target_en_m
     c = np.array([sa_offset_at_touchdown_en_m(s, float(t))
                   for s, t in zip(picked, flight_time_s[on])])

@@ -1,5 +1,4 @@
-"""
-Canopy parameter sets for the point-mass model: C-9 (flight tests) and G-12 (target).
+"""Canopy parameter sets for the point-mass model: C-9 (flight tests) and G-12 (target).
 
 Every number is sourced in a comment next to it. "Paper" is Dellicker, Benney &
 Brown, "Guidance and Control for Flat-Circular Parachutes", J. Aircraft 38(5),
@@ -58,7 +57,7 @@ import math
 import os
 from pathlib import Path
 
-from agas_sim_plant.units import FT_TO_M
+from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -71,26 +70,18 @@ GRAVITY_M_S2: float = 9.80665
 
 @dataclass(frozen=True)
 class CanopyParams:
-    """
-    Point-mass parameters of one canopy-and-load system.
+    """Point-mass parameters of one canopy-and-load system.
 
-    Attributes
-    ----------
-    name
-        Short lower-case identifier (``'c9'``, ``'g12'``).
-    nominal_diameter_m
-        Nominal (constructed) canopy diameter D0 [m].
-    drag_coefficient
-        Drag coefficient C_D0 on the nominal area S0 [-].
-    suspended_mass_kg
-        All-up falling mass m [kg]: payload, container,
-        AGAS hardware and canopy (see the module docstring).
-    profile_diameter_ratio
-        Inflated (profile) diameter over nominal
-        diameter, Dp / D0 [-] (Knacke Table 5-1: 0.67-0.70).
-    apparent_mass_factor
-        Multiplier on the apparent mass of eqs. (3)-(4)
-        [-]; 1 applies them as documented, 0 removes them.
+    Attributes:
+        name: Short lower-case identifier (``'c9'``, ``'g12'``).
+        nominal_diameter_m: Nominal (constructed) canopy diameter D0 [m].
+        drag_coefficient: Drag coefficient C_D0 on the nominal area S0 [-].
+        suspended_mass_kg: All-up falling mass m [kg]: payload, container,
+            AGAS hardware and canopy (see the module docstring).
+        profile_diameter_ratio: Inflated (profile) diameter over nominal
+            diameter, Dp / D0 [-] (Knacke Table 5-1: 0.67-0.70).
+        apparent_mass_factor: Multiplier on the apparent mass of eqs. (3)-(4)
+            [-]; 1 applies them as documented, 0 removes them.
 
     """
 
@@ -102,14 +93,11 @@ class CanopyParams:
     apparent_mass_factor: float = field(default=1.0, metadata={'min': 0.0, 'max': 10.0})
 
     def __post_init__(self) -> None:
-        """
-        Reject non-physical values.
+        """Reject non-physical values.
 
-        Raises
-        ------
-        ValueError
-            If a diameter, coefficient or mass is not positive and
-            finite, or the apparent-mass factor is negative.
+        Raises:
+            ValueError: If a diameter, coefficient or mass is not positive and
+                finite, or the apparent-mass factor is negative.
 
         """
         for field_name in ('nominal_diameter_m', 'drag_coefficient', 'suspended_mass_kg',
@@ -147,20 +135,16 @@ class CanopyParams:
         return self.suspended_mass_kg * GRAVITY_M_S2
 
     def apparent_mass_kg(self, air_density_kg_m3: ArrayLike) -> NDArray[np.float64]:
-        """
-        Apparent mass terms of eqs. (3)-(4), made masses with the air density.
+        """Apparent mass terms of eqs. (3)-(4), made masses with the air density.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape ``S``.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
 
-        Returns
-        -------
-        Shape ``S + (3,)``: ``[alpha11, alpha22, alpha33]`` [kg] along ENU
-        east, north, up (the point-mass axes are aligned with the inertial
-        axes, paper p. 3), with ``alpha33 = factor * rho (4/3) pi (Dp/2)^3``
-        and ``alpha11 = alpha22 = alpha33 / 2``.
+        Returns:
+            Shape ``S + (3,)``: ``[alpha11, alpha22, alpha33]`` [kg] along ENU
+            east, north, up (the point-mass axes are aligned with the inertial
+            axes, paper p. 3), with ``alpha33 = factor * rho (4/3) pi (Dp/2)^3``
+            and ``alpha11 = alpha22 = alpha33 / 2``.
 
         """
         rho = np.asarray(air_density_kg_m3, dtype=np.float64)
@@ -168,42 +152,33 @@ class CanopyParams:
         return np.stack([0.5 * alpha33, 0.5 * alpha33, alpha33], axis=-1)
 
     def effective_mass_kg(self, air_density_kg_m3: ArrayLike) -> NDArray[np.float64]:
-        """
-        Diagonal of the mass matrix of eq. (16), m + alpha_ii.
+        """Diagonal of the mass matrix of eq. (16), m + alpha_ii.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape ``S``.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape ``S``.
 
-        Returns
-        -------
-        Shape ``S + (3,)``: ``[m + alpha11, m + alpha22, m + alpha33]`` [kg].
+        Returns:
+            Shape ``S + (3,)``: ``[m + alpha11, m + alpha22, m + alpha33]`` [kg].
 
         """
         return self.suspended_mass_kg + self.apparent_mass_kg(air_density_kg_m3)
 
     def steady_descent_speed_m_s(self, air_density_kg_m3: ArrayLike,
                                  glide_ratio: ArrayLike = 0.0) -> NDArray[np.float64]:
-        """
-        Steady descent speed in still air, with a control glide ratio.
+        """Steady descent speed in still air, with a control glide ratio.
 
         In steady state the drag balances the weight vertically and the control
         force ``m g gamma`` horizontally: ``k V_T w = m g`` and ``k V_T u = m g
         gamma`` with ``k = rho C_D S / 2`` and ``V_T^2 = u^2 + w^2``, so
         ``u = gamma w`` and ``w = sqrt(m g / k) (1 + gamma^2)^(-1/4)``.
 
-        Parameters
-        ----------
-        air_density_kg_m3
-            Air density [kg/m^3], any shape.
-        glide_ratio
-            Horizontal over vertical airspeed gamma [-] (0 for an
-            uncontrolled canopy), broadcastable against the density.
+        Args:
+            air_density_kg_m3: Air density [kg/m^3], any shape.
+            glide_ratio: Horizontal over vertical airspeed gamma [-] (0 for an
+                uncontrolled canopy), broadcastable against the density.
 
-        Returns
-        -------
-        Descent speed w [m/s, positive down], broadcast shape.
+        Returns:
+            Descent speed w [m/s, positive down], broadcast shape.
 
         """
         rho = np.asarray(air_density_kg_m3, dtype=np.float64)
@@ -244,23 +219,17 @@ CANOPIES: dict[str, CanopyParams] = {C9.name: C9, G12.name: G12}
 
 
 def get_canopy(name: str) -> CanopyParams:
-    """
-    Look a canopy parameter set up by name.
+    """Look a canopy parameter set up by name.
 
-    Parameters
-    ----------
-    name
-        ``'c9'`` or ``'g12'`` (case-insensitive; ``'C-9'`` and ``'G-12'``
-        are accepted too).
+    Args:
+        name: ``'c9'`` or ``'g12'`` (case-insensitive; ``'C-9'`` and ``'G-12'``
+            are accepted too).
 
-    Returns
-    -------
-    The frozen parameter set.
+    Returns:
+        The frozen parameter set.
 
-    Raises
-    ------
-    ValueError
-        If the name is not known; the message lists the valid names.
+    Raises:
+        ValueError: If the name is not known; the message lists the valid names.
 
     """
     key = name.strip().lower().replace('-', '').replace('_', '')
@@ -286,8 +255,7 @@ DEFAULT_PROFILE_DIAMETER_RATIO: float = 0.67
 
 
 def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
-    """
-    Build a canopy parameter set from the mapping of a canopy file.
+    """Build a canopy parameter set from the mapping of a canopy file.
 
     Keys: ``nominal_diameter_m`` (D0, required), ``suspended_mass_kg`` (all-up mass,
     required), and either ``drag_coefficient`` (C_D0 on S0) or a measured steady descent
@@ -296,22 +264,16 @@ def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
     ``C_D0 = 2 m g / (rho v^2 S0)``. Optional: ``name`` (default ``source``'s stem),
     ``apparent_mass_factor`` (default 1), ``profile_diameter_ratio`` (default 0.67).
 
-    Parameters
-    ----------
-    data
-        The parsed file (a mapping).
-    source
-        What to name in errors (the file's path).
+    Args:
+        data: The parsed file (a mapping).
+        source: What to name in errors (the file's path).
 
-    Returns
-    -------
-    The parameter set.
+    Returns:
+        The parameter set.
 
-    Raises
-    ------
-    CanopyFileError
-        One line naming the source and the key: an unknown or missing key, a
-        value that is not a positive finite number, or both C_D0 and a descent rate.
+    Raises:
+        CanopyFileError: One line naming the source and the key: an unknown or missing key, a
+            value that is not a positive finite number, or both C_D0 and a descent rate.
 
     """
     if not isinstance(data, Mapping):
@@ -384,14 +346,11 @@ def canopy_from_mapping(data: object, source: str = 'canopy') -> CanopyParams:
 
 
 def load_canopy_file(path: str | os.PathLike[str]) -> CanopyParams:
-    """
-    Read a canopy parameter file (YAML, or JSON, which YAML reads too).
+    """Read a canopy parameter file (YAML, or JSON, which YAML reads too).
 
-    Raises
-    ------
-    CanopyFileError
-        If the file cannot be read or parsed, or is malformed
-        (see :func:`canopy_from_mapping`).
+    Raises:
+        CanopyFileError: If the file cannot be read or parsed, or is malformed
+            (see :func:`canopy_from_mapping`).
 
     """
     import yaml
@@ -410,13 +369,10 @@ def load_canopy_file(path: str | os.PathLike[str]) -> CanopyParams:
 
 
 def load_canopy(spec: str | os.PathLike[str]) -> CanopyParams:
-    """
-    Resolve a canopy given by name (``c9``, ``g12``) or by parameter file.
+    """Resolve a canopy given by name (``c9``, ``g12``) or by parameter file.
 
-    Raises
-    ------
-    ValueError
-        If it is neither a known name nor a readable, valid file (one line).
+    Raises:
+        ValueError: If it is neither a known name nor a readable, valid file (one line).
 
     """
     text = str(spec)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from agas_guidance.guidance_law import RISER_NAMES
+from agas_sim_plant.actuators import RISER_NAMES
 from agas_tools.bag import drop_outcome, DropData, format_time, WALL_CLOCK_MIN_NS
 from matplotlib.figure import Figure
 import numpy as np
@@ -185,7 +185,7 @@ def plot_altitude(drop: DropData) -> Figure:
     fig, (ax,) = _figure()
     base = time_base(drop)
     if drop.plan is not None:
-        ax.plot(drop.plan.time_s, drop.plan.altitude_m, '--', color='tab:gray', label='plan',
+        ax.plot(drop.plan.t_s, drop.plan.altitude_m, '--', color='tab:gray', label='plan',
                 zorder=3)
     if len(drop.fixes) and drop.fix_origin:
         valid = drop.fixes.valid

@@ -1,10 +1,10 @@
-"""Core tier: plausibility in the data gate (issue 16, item 1): no gas on implausible data.
+"""Core tier: plausibility in the data gate: no gas on implausible data.
 
-Each of the issue's scenarios is a fix / heading stream decided fix by fix the way the
+Each scenario is a fix / heading stream decided fix by fix the way the
 hardware guidance does (``FixCheck`` with the fix's covariance and the GUIDING flag,
 ``HeadingCheck``, ``gate``, then the :class:`GuidanceController` core, armed at the
 start): with the checks it spends 0 inputs and reports its fault bit; through the gate
-as it was before issue 16 (no plausibility checks, headings wrapped) the same stream
+without the plausibility checks (no age or accuracy check, headings wrapped) the same stream
 spends gas, so each test can fail. Clean flights are unchanged: a clean stream on the
 plan spends nothing either way, and the project's realistic synthetic flights
 (``tests/support/synthetic_flight.py``) still steer, with no fix refused while GUIDING
@@ -50,7 +50,7 @@ LATENCY_S = 0.05
 H_ACC_M = 2.5
 COVARIANCE_DIAGONAL_KNOWN = 2
 OLD_GATE = DataCheckParams(max_fix_age_s=1e9, max_horizontal_sd_m=1e9)
-"""The gate before issue 16: no age or accuracy check (and no GUIDING checks, below)."""
+"""The gate without plausibility checks: no age or accuracy check (no GUIDING checks, below)."""
 
 
 @dataclass
@@ -61,7 +61,7 @@ class Fix:
     enu_m: np.ndarray
     heading_deg: float
     status: int = 0
-    alt_m: float | None = None  # None: from enu_m
+    ellipsoid_height_m: float | None = None  # None: from enu_m
     sd_m: float = H_ACC_M / math.sqrt(2.0)  # per-axis sd the covariance reports
     covariance_type: int = COVARIANCE_DIAGONAL_KNOWN
     received_s: float | None = None  # None: the stamp plus LATENCY_S
@@ -115,7 +115,7 @@ def on_plan(record: PlanRecord, rate_hz: float, seed: int = 7, from_m: float = 1
 
 
 def fly(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
-    """Decide a stream as the hardware guidance does (``old``: the gate before issue 16)."""
+    """Decide a stream as the hardware guidance does (``old``: without plausibility checks)."""
     params = OLD_GATE if old else DataCheckParams()
     control = GuidanceController(record.plan, record.origin, GuidanceParams(),
                                  phases=FlightPhaseParams())
@@ -130,8 +130,8 @@ def fly(record: PlanRecord, stream: list[Fix], *, old: bool = False) -> Flown:
             heading %= 360.0  # the old gate wrapped any finite heading
         heading_check.update(heading, now - 0.02, now - 0.02)
         lat, lon, alt = (float(v) for v in ORIGIN.enu_to_geodetic(fix.enu_m))
-        if fix.alt_m is not None:
-            alt = fix.alt_m
+        if fix.ellipsoid_height_m is not None:
+            alt = fix.ellipsoid_height_m
         enu = control.fix_to_enu_m(lat, lon, alt)
         variance = fix.sd_m ** 2
         covariance = [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, 2.25 * variance]
@@ -189,7 +189,7 @@ def test_altitude_of_minus_1000_km_spends_nothing(record: PlanRecord) -> None:
         start = first_below(stream, 400.0)
         for f in stream[start:]:
             f.enu_m = f.enu_m + [40.0, 0.0, 0.0]
-            f.alt_m = ORIGIN.alt_m - 1.0e6
+            f.ellipsoid_height_m = ORIGIN.ellipsoid_height_m - 1.0e6
         return stream
     scenario(record, 1.0, change, Fault.HEIGHT_RANGE)
 
@@ -199,11 +199,11 @@ def test_2d_fix_with_a_frozen_altitude_spends_nothing(record: PlanRecord, where:
     """A 2-D fix: the altitude stuck at ground level, or held at its last 3-D value."""
     def change(stream: list[Fix]) -> list[Fix]:
         start = first_below(stream, 400.0)
-        held = ORIGIN.alt_m if where == 'ground' else float(
+        held = ORIGIN.ellipsoid_height_m if where == 'ground' else float(
             ORIGIN.enu_to_geodetic(stream[start].enu_m)[2])
         for f in stream[start:]:
             f.enu_m = f.enu_m + [40.0, 0.0, 0.0]  # a 2-D solution's horizontal error too
-            f.alt_m = held
+            f.ellipsoid_height_m = held
         return stream
     scenario(record, 1.0, change, Fault.FROZEN_ALTITUDE)
 
@@ -326,17 +326,19 @@ def fly_synthetic(flight: SyntheticFlight, *, checks: bool) -> tuple[int, list[F
         heading = float(flight.heading_deg[k])
         if checks:
             heading_check.update(heading, now - 0.02, now - 0.02)
-            enu = control.fix_to_enu_m(flight.lat_deg[k], flight.lon_deg[k], flight.alt_m[k])
+            enu = control.fix_to_enu_m(flight.latitude_deg[k], flight.longitude_deg[k],
+                                       flight.ellipsoid_height_m[k])
             h2, v2 = float(flight.h_acc_m[k]) ** 2 / 2.0, float(flight.v_acc_m[k]) ** 2
             guiding = int(control.phase[0]) == FlightPhase.GUIDING
-            verdict = fix_check.check(0, flight.lat_deg[k], flight.lon_deg[k],
-                                      flight.alt_m[k], stamp, now, enu[0],
+            verdict = fix_check.check(0, flight.latitude_deg[k], flight.longitude_deg[k],
+                                      flight.ellipsoid_height_m[k], stamp, now, enu[0],
                                       [h2, 0, 0, 0, h2, 0, 0, 0, v2], 2, guiding=guiding)
             g = gate(verdict, heading_check.check(now), have_plan=True)
             valid = g.valid
             if guiding:
                 guiding_faults.append(g.faults)
-        d = control.decide([flight.lat_deg[k]], [flight.lon_deg[k]], [flight.alt_m[k]],
+        d = control.decide([flight.latitude_deg[k]], [flight.longitude_deg[k]],
+                           [flight.ellipsoid_height_m[k]],
                            [heading], valid=[valid], t_s=stamp)
         phases.append(int(control.phase[0]))
     return int(d.inputs_used[0]), guiding_faults, phases

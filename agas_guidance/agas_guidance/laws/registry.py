@@ -54,8 +54,7 @@ def _agas_version() -> str:
 
 @functools.lru_cache(maxsize=1)
 def _entry_points() -> dict[str, metadata.EntryPoint]:
-    """
-    Return the group's entry points by name.
+    """Return the group's entry points by name.
 
     Read once per process: scanning every installed distribution takes a noticeable
     part of a second.
@@ -102,11 +101,9 @@ def _load(target: str) -> Any:
 def get_law(name: str) -> GuidanceLaw:
     """Return the law called ``name``.
 
-    Raises
-    ------
-    LawError
-        naming the law and the known ones, if there is no such law or it cannot be
-        loaded.
+    Raises:
+        LawError: naming the law and the known ones, if there is no such law or it cannot be
+            loaded.
 
     """
     info = _info(name)

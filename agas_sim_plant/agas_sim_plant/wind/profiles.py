@@ -1,5 +1,4 @@
-"""
-The wind profile: wind against altitude for N drops, looked up by the plant and the planner.
+"""The wind profile: wind against altitude for N drops, looked up by the plant and the planner.
 
 Conventions
 -----------
@@ -26,20 +25,15 @@ FloatArray = NDArray[np.float64]
 
 def wind_enu_from_speed_direction(speed_m_s: ArrayLike,
                                   direction_from_deg: ArrayLike) -> FloatArray:
-    """
-    Wind-to ENU vector from a meteorological speed and direction-from.
+    """Wind-to ENU vector from a meteorological speed and direction-from.
 
-    Parameters
-    ----------
-    speed_m_s
-        Wind speed [m/s], any shape ``S``.
-    direction_from_deg
-        Direction the wind blows from [deg, clockwise from
-        north], broadcastable against ``speed_m_s``.
+    Args:
+        speed_m_s: Wind speed [m/s], any shape ``S``.
+        direction_from_deg: Direction the wind blows from [deg, clockwise from
+            north], broadcastable against ``speed_m_s``.
 
-    Returns
-    -------
-    Shape ``S + (2,)``: (east, north) wind-to velocity [m/s].
+    Returns:
+        Shape ``S + (2,)``: (east, north) wind-to velocity [m/s].
 
     """
     speed = np.asarray(speed_m_s, dtype=np.float64)
@@ -48,18 +42,14 @@ def wind_enu_from_speed_direction(speed_m_s: ArrayLike,
 
 
 def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """
-    Meteorological speed and direction-from of wind-to ENU vectors.
+    """Meteorological speed and direction-from of wind-to ENU vectors.
 
-    Parameters
-    ----------
-    wind_enu_m_s
-        Shape ``S + (2,)``, (east, north) wind-to velocity [m/s].
+    Args:
+        wind_enu_m_s: Shape ``S + (2,)``, (east, north) wind-to velocity [m/s].
 
-    Returns
-    -------
-    ``(speed_m_s, direction_from_deg)``, each shape ``S``; the direction is
-    in [0, 360) degrees clockwise from north, 0 for a calm.
+    Returns:
+        ``(speed_m_s, direction_from_deg)``, each shape ``S``; the direction is
+        in [0, 360) degrees clockwise from north, 0 for a calm.
 
     """
     wind = np.asarray(wind_enu_m_s, dtype=np.float64)
@@ -72,21 +62,17 @@ def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArr
 
 @dataclass(frozen=True, eq=False)
 class WindProfile:
-    """
-    Wind against altitude for N drops on a common altitude grid.
+    """Wind against altitude for N drops on a common altitude grid.
 
     Both arrays are stored as read-only float64 copies. Between levels the
     wind is interpolated linearly; outside the grid it is held at the end
     values.
 
-    Attributes
-    ----------
-    altitude_m
-        Shape (K,), K >= 2, strictly increasing heights above
-        ground level [m].
-    wind_enu_m_s
-        Shape (N, K, 2): wind-to velocity (east, north) [m/s] of
-        drop ``i`` at ``altitude_m[k]``.
+    Attributes:
+        altitude_m: Shape (K,), K >= 2, strictly increasing heights above
+            ground level [m].
+        wind_enu_m_s: Shape (N, K, 2): wind-to velocity (east, north) [m/s] of
+            drop ``i`` at ``altitude_m[k]``.
 
     """
 
@@ -100,14 +86,11 @@ class WindProfile:
     _row_base: NDArray[np.intp] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        """
-        Validate and freeze the arrays, and precompute per-segment slopes.
+        """Validate and freeze the arrays, and precompute per-segment slopes.
 
-        Raises
-        ------
-        ValueError
-            On a wrong shape, fewer than 2 levels, non-increasing
-            altitudes or non-finite values.
+        Raises:
+            ValueError: On a wrong shape, fewer than 2 levels, non-increasing
+                altitudes or non-finite values.
 
         """
         altitude = np.array(self.altitude_m, dtype=np.float64)
@@ -155,25 +138,18 @@ class WindProfile:
 
     def components_at(self, altitude_m: ArrayLike,
                       rows: NDArray[np.intp] | None = None) -> tuple[FloatArray, FloatArray]:
-        """
-        Interpolated wind components, the plant's hot path.
+        """Interpolated wind components, the plant's hot path.
 
-        Parameters
-        ----------
-        altitude_m
-            Shape (M,): height above ground level [m] of each query.
-        rows
-            Shape (M,): the profile row of each query. ``None`` means row
-            ``i`` for query ``i`` (M = N), or row 0 for all when N = 1.
+        Args:
+            altitude_m: Shape (M,): height above ground level [m] of each query.
+            rows: Shape (M,): the profile row of each query. ``None`` means row
+                ``i`` for query ``i`` (M = N), or row 0 for all when N = 1.
 
-        Returns
-        -------
-        ``(east_m_s, north_m_s)``, each shape (M,): wind-to components.
+        Returns:
+            ``(east_m_s, north_m_s)``, each shape (M,): wind-to components.
 
-        Raises
-        ------
-        ValueError
-            If ``rows`` is None, N > 1 and M != N.
+        Raises:
+            ValueError: If ``rows`` is None, N > 1 and M != N.
 
         """
         h = np.asarray(altitude_m, dtype=np.float64)
@@ -191,19 +167,14 @@ class WindProfile:
 
     def _lookup(self, h: FloatArray,
                 row_base: NDArray[np.intp] | int) -> tuple[FloatArray, FloatArray]:
-        """
-        Interpolate at heights ``h`` in the rows starting at flat index ``row_base``.
+        """Interpolate at heights ``h`` in the rows starting at flat index ``row_base``.
 
-        Parameters
-        ----------
-        h
-            Shape (M,): heights above ground level [m].
-        row_base
-            Shape (M,) or scalar: ``K * row`` for each query.
+        Args:
+            h: Shape (M,): heights above ground level [m].
+            row_base: Shape (M,) or scalar: ``K * row`` for each query.
 
-        Returns
-        -------
-        ``(east_m_s, north_m_s)``, each shape (M,).
+        Returns:
+            ``(east_m_s, north_m_s)``, each shape (M,).
 
         """
         grid = self.altitude_m
@@ -222,19 +193,15 @@ class WindProfile:
         return east, north
 
     def at(self, altitude_m: ArrayLike) -> FloatArray:
-        """
-        Wind at one altitude per drop, linearly interpolated.
+        """Wind at one altitude per drop, linearly interpolated.
 
-        Parameters
-        ----------
-        altitude_m
-            Shape (N,): height above ground level [m] of each drop
-            (any length M when the profile has a single row, which is then
-            used for every query). Outside the grid the end values hold.
+        Args:
+            altitude_m: Shape (N,): height above ground level [m] of each drop
+                (any length M when the profile has a single row, which is then
+                used for every query). Outside the grid the end values hold.
 
-        Returns
-        -------
-        Shape (N, 2): wind-to (east, north) [m/s].
+        Returns:
+            Shape (N, 2): wind-to (east, north) [m/s].
 
         """
         h = np.atleast_1d(np.asarray(altitude_m, dtype=np.float64))
@@ -242,22 +209,16 @@ class WindProfile:
         return np.stack([east, north], axis=-1)
 
     def row(self, i: int) -> WindProfile:
-        """
-        Profile of drop ``i`` alone (N = 1).
+        """Profile of drop ``i`` alone (N = 1).
 
-        Parameters
-        ----------
-        i
-            Row index (negative indices count from the end).
+        Args:
+            i: Row index (negative indices count from the end).
 
-        Returns
-        -------
-        A one-row profile on the same altitude grid.
+        Returns:
+            A one-row profile on the same altitude grid.
 
-        Raises
-        ------
-        IndexError
-            If ``i`` is out of range.
+        Raises:
+            IndexError: If ``i`` is out of range.
 
         """
         index = range(self.n_drops)[i]
@@ -265,23 +226,17 @@ class WindProfile:
 
     @classmethod
     def stack(cls, profiles: Sequence[WindProfile]) -> WindProfile:
-        """
-        Concatenate profiles on the same altitude grid into one N-row profile.
+        """Concatenate profiles on the same altitude grid into one N-row profile.
 
-        Parameters
-        ----------
-        profiles
-            Non-empty sequence of profiles sharing ``altitude_m``
-            exactly.
+        Args:
+            profiles: Non-empty sequence of profiles sharing ``altitude_m``
+                exactly.
 
-        Returns
-        -------
-        Profile whose rows are the rows of ``profiles`` in order.
+        Returns:
+            Profile whose rows are the rows of ``profiles`` in order.
 
-        Raises
-        ------
-        ValueError
-            If the sequence is empty or the grids differ.
+        Raises:
+            ValueError: If the sequence is empty or the grids differ.
 
         """
         if not profiles:
