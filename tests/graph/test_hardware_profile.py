@@ -69,6 +69,9 @@ SAMPLE_BAG = ROOT / 'bags' / 'sample_drop.mcap'
 SEED = 1
 PERIOD_S = 0.1
 """Wall seconds per recorded (1 s) step: the drop replays 10x faster than it flew."""
+LATE_HEADING_STEPS = 3
+"""How many steps newer than its fix a lagging node's latest heading may be (hardware mode
+decides each fix with the latest heading)."""
 FIX_TIMEOUT_S = 1.0
 HEADING_TIMEOUT_S = 0.35
 """The data-check timeouts scaled with the replay speed (defaults 3 s and 2 s at 1 Hz)."""
@@ -552,14 +555,24 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     # QoS), but its observation went into the node's law state. So the node decided some
     # of the last fixes sent after the kill before the first decision heard: the first of
     # them perhaps without a heading yet (invalid: it pressurizes every riser, the rest of
-    # a law's state stays), the others valid. The core is replayed from the checkpoint for
-    # each such count (with or without an invalid decision before the valid ones), and one
-    # must give every decision heard, release for release.
+    # a law's state stays), the others valid, each with the latest heading it had (that
+    # of the fix's step or, when the node lags under load, of a later step). The core is
+    # replayed from the checkpoint for each such count, with or without an invalid
+    # decision first and with the headings a few steps late, and one must give every
+    # decision heard, release for release (those are fed the heading they report).
     record = read_plan_file(drop.plan_file)
     fixes = drop.data.fixes
     unheard = sorted(stamp for stamp in sent if killed_ns < stamp < after[0].stamp_ns)
+    # A decision can also be lost later (a reliable writer's history of 10 overrun while
+    # this process is busy): the comparison ends at the first fix sent between two
+    # decisions heard, since what the node did with it is not known.
+    heard = {d.stamp_ns for d in after}
+    gaps = [stamp for stamp in sent if after[0].stamp_ns < stamp < after[-1].stamp_ns
+            and stamp not in heard]
+    compared = [d for d in after if not gaps or d.stamp_ns < min(gaps)]
+    assert len(compared) >= 5, (len(compared), len(after), len(gaps))
 
-    def replay(lost: int, invalid_first: bool) -> int | None:
+    def replay(lost: int, invalid_first: bool, late: int) -> int | None:
         """Return the first heard decision the core gets wrong (None: all right)."""
         core = GuidanceController(record.plan, record.origin, GuidanceParams(),
                                   state=state_from_checkpoint(saved, get_law(law)), law=law)
@@ -567,11 +580,11 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         for j, stamp in enumerate(unheard[start - int(invalid_first):], start - invalid_first):
             k = sent[stamp]['step']
             valid = j >= start
+            heading = drop.heading_deg[min(k + late, len(drop.heading_deg) - 1)]
             core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
-                        [fixes.ellipsoid_height_m[k]],
-                        [drop.heading_deg[k] if valid else math.nan], valid=[valid],
-                        t_s=stamp / 1e9)
-        for i, d in enumerate(after):
+                        [fixes.ellipsoid_height_m[k]], [heading if valid else math.nan],
+                        valid=[valid], t_s=stamp / 1e9)
+        for i, d in enumerate(compared):
             k = sent[d.stamp_ns]['step']
             valid = d.status.faults == 0
             decision = core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
@@ -582,24 +595,33 @@ def test_killed_guidance_resumes_from_its_checkpoint(
                 return i
         return None
 
-    wrong = {(lost, invalid_first): replay(lost, invalid_first)
-             for lost in range(len(unheard) + 1) for invalid_first in (False, True)
-             if lost + invalid_first <= len(unheard)}
-    lost, invalid_first = next((key for key, first_wrong in wrong.items()
-                                if first_wrong is None), (None, False))
+    wrong: dict[tuple[int, bool, int], int | None] = {}
+    for key in ((lost, invalid_first, late) for lost in range(len(unheard) + 1)
+                for invalid_first in (False, True) for late in range(LATE_HEADING_STEPS + 1)
+                if lost + invalid_first <= len(unheard) and (lost or not late)):
+        wrong[key] = replay(*key)
+        if wrong[key] is None:
+            break
+    lost, invalid_first, late = next((key for key, first_wrong in wrong.items()
+                                      if first_wrong is None), (None, False, 0))
     assert lost is not None, (f'no count of lost decisions among {len(unheard)} fixes '
                               f"sent before the first heard gives the node's commands "
-                              f'(first wrong decision per count, invalid first: {wrong})')
-    paired = [(i, d.status.heading_deg, drop.heading_deg[sent[d.stamp_ns]['step']])
-              for i, d in enumerate(after) if d.status.faults == 0]
-    assert all(used == recorded for _, used, recorded in paired), [
-        p for p in paired if p[1] != p[2]]  # each fix decided with its own step's heading
+                              f'({len(compared)} compared; first wrong decision per count, '
+                              f'invalid first, heading steps late: {wrong})')
+    def own_or_newer_heading(d: Decision) -> bool:
+        k = sent[d.stamp_ns]['step']
+        return bool(np.isin(d.status.heading_deg,
+                            drop.heading_deg[k:k + LATE_HEADING_STEPS + 1]))
+    stale = [(i, d.status.heading_deg) for i, d in enumerate(after)
+             if d.status.faults == 0 and not own_or_newer_heading(d)]
+    assert not stale, stale  # each fix decided with its own step's heading or a newer one
     first = after[0]
     print(f'restart: no command for {(first.stamp_ns - last.stamp_ns) / 1e9:.2f} s of wall '
           f'time ({len(faulty)} decisions without a heading after it; {lost} of the '
           f'{len(unheard)} fixes sent before the first decision heard were decided validly '
-          f'{"after an invalid one " if invalid_first else ""}before it; without them the '
-          f'core would first differ at decision {wrong[(0, False)]})')
+          f'{"after an invalid one " if invalid_first else ""}before it, headings {late} '
+          f'steps late; without them the core would first differ at decision '
+          f'{wrong[(0, False, 0)]}; {len(compared)} of {len(after)} decisions compared)')
     new_risers = sum(n and not p for n, p in zip(first.released, saved.released))
     if lost == 0 and not invalid_first:  # the first decision heard is the node's first
         assert first.inputs_used == saved.inputs_used + new_risers
