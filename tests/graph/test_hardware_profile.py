@@ -461,8 +461,8 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     and turn-rate filters) is checkpointed: the restarted node decides as the core resumed
     from it (and fed the fixes it decided before the listener heard it); that run uses
     the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in the run
-    directory). ``corrupt``: the checkpoint is corrupted while the node is down
-    (issue 16): the restarted node moves it aside and resumes with the input count agas
+    directory). ``corrupt``: the checkpoint is corrupted while the node is down: the
+    restarted node moves it aside and resumes with the input count agas
     fly heard; agas fly flies on. That run also has an intruder publish another plan
     (the same target, the track shifted 300 m) and a riser command: the pinned plan flies
     on, the plan is refused once, and agas fly reports the second command publisher and
@@ -608,6 +608,7 @@ def test_killed_guidance_resumes_from_its_checkpoint(
                               f"sent before the first heard gives the node's commands "
                               f'({len(compared)} compared; first wrong decision per count, '
                               f'invalid first, heading steps late: {wrong})')
+
     def own_or_newer_heading(d: Decision) -> bool:
         k = sent[d.stamp_ns]['step']
         return bool(np.isin(d.status.heading_deg,
