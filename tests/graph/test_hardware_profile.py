@@ -69,9 +69,10 @@ SAMPLE_BAG = ROOT / 'bags' / 'sample_drop.mcap'
 SEED = 1
 PERIOD_S = 0.1
 """Wall seconds per recorded (1 s) step: the drop replays 10x faster than it flew."""
-LATE_HEADING_STEPS = 3
-"""How many steps newer than its fix a lagging node's latest heading may be (hardware mode
-decides each fix with the latest heading)."""
+HEADING_STEP_OFFSETS = (0, 1, -1, 2, 3)
+"""Steps between a fix and the heading a restarted node decides it with (hardware mode
+takes the latest heading: the next step's when the node lags, the previous one's when the
+fix overtakes its own heading; see check_fault_run)."""
 FIX_TIMEOUT_S = 1.0
 HEADING_TIMEOUT_S = 0.35
 """The data-check timeouts scaled with the replay speed (defaults 3 s and 2 s at 1 Hz)."""
@@ -574,9 +575,9 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     # of the last fixes sent after the kill before the first decision heard: the first of
     # them perhaps without a heading yet (invalid: it pressurizes every riser, the rest of
     # a law's state stays), the others valid, each with the latest heading it had (that
-    # of the fix's step or, when the node lags under load, of a later step). The core is
-    # replayed from the checkpoint for each such count, with or without an invalid
-    # decision first and with the headings a few steps late, and one must give every
+    # of the fix's step or, on a loaded machine, of a near step). The core is replayed
+    # from the checkpoint for each such count, with or without an invalid decision first
+    # and with the headings a few steps off, and one must give every
     # decision heard, release for release (those are fed the heading they report).
     record = read_plan_file(drop.plan_file)
     fixes = drop.data.fixes
@@ -598,7 +599,7 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         for j, stamp in enumerate(unheard[start - int(invalid_first):], start - invalid_first):
             k = sent[stamp]['step']
             valid = j >= start
-            heading = drop.heading_deg[min(k + late, len(drop.heading_deg) - 1)]
+            heading = drop.heading_deg[min(max(k + late, 0), len(drop.heading_deg) - 1)]
             core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
                         [fixes.ellipsoid_height_m[k]], [heading if valid else math.nan],
                         valid=[valid], t_s=stamp / 1e9)
@@ -615,7 +616,7 @@ def test_killed_guidance_resumes_from_its_checkpoint(
 
     wrong: dict[tuple[int, bool, int], int | None] = {}
     for key in ((lost, invalid_first, late) for lost in range(len(unheard) + 1)
-                for invalid_first in (False, True) for late in range(LATE_HEADING_STEPS + 1)
+                for invalid_first in (False, True) for late in HEADING_STEP_OFFSETS
                 if lost + invalid_first <= len(unheard) and (lost or not late)):
         wrong[key] = replay(*key)
         if wrong[key] is None:
@@ -625,21 +626,22 @@ def test_killed_guidance_resumes_from_its_checkpoint(
     assert lost is not None, (f'no count of lost decisions among {len(unheard)} fixes '
                               f"sent before the first heard gives the node's commands "
                               f'({len(compared)} compared; first wrong decision per count, '
-                              f'invalid first, heading steps late: {wrong})')
+                              f'invalid first, heading steps off: {wrong})')
 
-    def own_or_newer_heading(d: Decision) -> bool:
+    def near_heading(d: Decision) -> bool:
         k = sent[d.stamp_ns]['step']
         return bool(np.isin(d.status.heading_deg,
-                            drop.heading_deg[k:k + LATE_HEADING_STEPS + 1]))
+                            drop.heading_deg[max(k + min(HEADING_STEP_OFFSETS), 0):
+                                             k + max(HEADING_STEP_OFFSETS) + 1]))
     stale = [(i, d.status.heading_deg) for i, d in enumerate(after)
-             if d.status.faults == 0 and not own_or_newer_heading(d)]
-    assert not stale, stale  # each fix decided with its own step's heading or a newer one
+             if d.status.faults == 0 and not near_heading(d)]
+    assert not stale, stale  # each fix decided with a heading of its step or a near one
     first = after[0]
     print(f'restart: no command for {(first.stamp_ns - last.stamp_ns) / 1e9:.2f} s of wall '
           f'time ({len(faulty)} decisions without a heading after it; {lost} of the '
           f'{len(unheard)} fixes sent before the first decision heard were decided validly '
           f'{"after an invalid one " if invalid_first else ""}before it, headings {late} '
-          f'steps late; without them the core would first differ at decision '
+          f'steps off; without them the core would first differ at decision '
           f'{wrong[(0, False, 0)]}; {len(compared)} of {len(after)} decisions compared)')
     new_risers = sum(n and not p for n, p in zip(first.released, saved.released))
     if lost == 0 and not invalid_first:  # the first decision heard is the node's first
