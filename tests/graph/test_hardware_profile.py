@@ -16,8 +16,9 @@ one per heading form. Checked:
   command equals the RiserCommand the simulated graph recorded for the same data;
 * a guidance node SIGKILLed mid-drop is restarted by ``agas fly`` and resumes from its
   checkpoint: the same input count, no riser counted twice, every later command equal to
-  the core's decision from the checkpointed state; with the paper's law and with
-  ``--law wind_ipp`` (whose wind-filter state is in the checkpoint);
+  the core's decision from the checkpointed state (and from the observations of the
+  decisions the restarted node made before the listener heard it); with the paper's law
+  and with ``--law wind_hold`` (whose wind- and turn-filter state is in the checkpoint);
 * a plan for another target, a malformed plan file and a checkpoint path that cannot be
   written are refused at start-up with one line and exit code 2, and a plan for another
   target arriving on the wire is reported BAD_PLAN without a command.
@@ -42,7 +43,7 @@ from typing import Any, Callable, Iterator
 from agas_common.exit_codes import EXIT_USAGE
 from agas_common.node_support import ns_to_stamp, stamp_to_ns
 from agas_guidance.controller import GuidanceController
-from agas_guidance.guidance_law import GuidanceParams, GuidanceState
+from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.laws import get_law
 from agas_guidance.persistence import GuidanceCheckpoint, plan_digest, state_from_checkpoint
 from agas_guidance.plan_messages import PlanRecord, read_plan_file, write_plan_file
@@ -68,6 +69,10 @@ SAMPLE_BAG = ROOT / 'bags' / 'sample_drop.mcap'
 SEED = 1
 PERIOD_S = 0.1
 """Wall seconds per recorded (1 s) step: the drop replays 10x faster than it flew."""
+HEADING_STEP_OFFSETS = (0, 1, -1, 2, 3)
+"""Steps between a fix and the heading a restarted node decides it with (hardware mode
+takes the latest heading: the next step's when the node lags, the previous one's when the
+fix overtakes its own heading; see check_fault_run)."""
 FIX_TIMEOUT_S = 1.0
 HEADING_TIMEOUT_S = 0.35
 """The data-check timeouts scaled with the replay speed (defaults 3 s and 2 s at 1 Hz)."""
@@ -465,17 +470,18 @@ def test_hardware_profile_flies_on_driver_topics_through_bad_data(
 
 
 @pytest.mark.parametrize(('law', 'checkpoint_mode'), (
-    ('paper', 'given'), ('wind_ipp', 'default'), ('paper', 'corrupt')))
+    ('paper', 'given'), ('wind_hold', 'default'), ('paper', 'corrupt')))
 def test_killed_guidance_resumes_from_its_checkpoint(
         ros_sandbox: RosSandbox, listener_node, drop: Drop, tmp_path: Path, law: str,
         checkpoint_mode: str) -> None:
     """SIGKILL mid-drop: agas fly restarts it; same input count, nothing counted twice.
 
-    With ``--law wind_ipp`` the law flies on the driver topics and its own state (the wind
-    filter) is checkpointed: the restarted node decides as the core resumed from it; that
-    run uses the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in
-    the run directory). ``corrupt``: the checkpoint is corrupted while the node is down:
-    the restarted node moves it aside and resumes with the input count agas
+    With ``--law wind_hold`` the law flies on the driver topics and its own state (the wind
+    and turn-rate filters) is checkpointed: the restarted node decides as the core resumed
+    from it (and fed the fixes it decided before the listener heard it); that run uses
+    the checkpoint agas fly writes by default (``guidance_checkpoint.json`` in the run
+    directory). ``corrupt``: the checkpoint is corrupted while the node is down: the
+    restarted node moves it aside and resumes with the input count agas
     fly heard; agas fly flies on. That run also has an intruder publish another plan
     (the same target, the track shifted 300 m) and a riser command: the pinned plan flies
     on, the plan is refused once, and agas fly reports the second command publisher and
@@ -563,42 +569,82 @@ def test_killed_guidance_resumes_from_its_checkpoint(
         (i, after[i].status.fault_text) for i in faulty]
     assert all(after[i].status.faults == GuidanceStatus.FAULT_NO_HEADING for i in faulty)
     # The core, resumed from the checkpoint, fed what the restarted node decided: the same
-    # commands. The first one counts only risers not already released.
-    # Known gap (open): for wind_ipp, whose filter integrates every observation, this
-    # comparison diverged on about 1 run in 3 under load a dozen decisions after the
-    # restart; until that is explained it is asserted for the paper law only, and wind_ipp
-    # is held to the restart's books below (same law, inputs resumed, none counted twice).
+    # commands, for any law (a stateful law's filter included). A decision the restarted
+    # node publishes before this listener has matched its new publisher is lost (volatile
+    # QoS), but its observation went into the node's law state. So the node decided some
+    # of the last fixes sent after the kill before the first decision heard: the first of
+    # them perhaps without a heading yet (invalid: it pressurizes every riser, the rest of
+    # a law's state stays), the others valid, each with the latest heading it had (that
+    # of the fix's step or, on a loaded machine, of a near step). The core is replayed
+    # from the checkpoint for each such count, with or without an invalid decision first
+    # and with the headings a few steps off, and one must give every
+    # decision heard, release for release (those are fed the heading they report).
     record = read_plan_file(drop.plan_file)
-    core = GuidanceController(record.plan, record.origin, GuidanceParams(),
-                              state=state_from_checkpoint(saved, get_law(law)), law=law)
     fixes = drop.data.fixes
-    # A decision the restarted node publishes before this listener has matched its new
-    # publisher is lost (volatile QoS): when the first decision seen does not follow from
-    # the checkpoint, the core is re-seeded from that decision's reported state (the paper
-    # law's whole state: hysteresis, risers, inputs) and every later decision must follow.
-    reseeded = False
-    for i, d in enumerate(after if law == 'paper' else ()):
+    unheard = sorted(stamp for stamp in sent if killed_ns < stamp < after[0].stamp_ns)
+    # A decision can also be lost later (a reliable writer's history of 10 overrun while
+    # this process is busy): the comparison ends at the first fix sent between two
+    # decisions heard, since what the node did with it is not known.
+    heard = {d.stamp_ns for d in after}
+    gaps = [stamp for stamp in sent if after[0].stamp_ns < stamp < after[-1].stamp_ns
+            and stamp not in heard]
+    compared = [d for d in after if not gaps or d.stamp_ns < min(gaps)]
+    assert len(compared) >= 5, (len(compared), len(after), len(gaps))
+
+    def replay(lost: int, invalid_first: bool, late: int) -> int | None:
+        """Return the first heard decision the core gets wrong (None: all right)."""
+        core = GuidanceController(record.plan, record.origin, GuidanceParams(),
+                                  state=state_from_checkpoint(saved, get_law(law)), law=law)
+        start = len(unheard) - lost
+        for j, stamp in enumerate(unheard[start - int(invalid_first):], start - invalid_first):
+            k = sent[stamp]['step']
+            valid = j >= start
+            heading = drop.heading_deg[min(max(k + late, 0), len(drop.heading_deg) - 1)]
+            core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
+                        [fixes.ellipsoid_height_m[k]], [heading if valid else math.nan],
+                        valid=[valid], t_s=stamp / 1e9)
+        for i, d in enumerate(compared):
+            k = sent[d.stamp_ns]['step']
+            valid = d.status.faults == 0
+            decision = core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
+                                   [fixes.ellipsoid_height_m[k]], [d.status.heading_deg],
+                                   valid=[valid], t_s=d.stamp_ns / 1e9)
+            if (d.released != tuple(bool(v) for v in decision.released[0])
+                    or d.inputs_used != int(decision.inputs_used[0])):
+                return i
+        return None
+
+    wrong: dict[tuple[int, bool, int], int | None] = {}
+    for key in ((lost, invalid_first, late) for lost in range(len(unheard) + 1)
+                for invalid_first in (False, True) for late in HEADING_STEP_OFFSETS
+                if lost + invalid_first <= len(unheard) and (lost or not late)):
+        wrong[key] = replay(*key)
+        if wrong[key] is None:
+            break
+    lost, invalid_first, late = next((key for key, first_wrong in wrong.items()
+                                      if first_wrong is None), (None, False, 0))
+    assert lost is not None, (f'no count of lost decisions among {len(unheard)} fixes '
+                              f"sent before the first heard gives the node's commands "
+                              f'({len(compared)} compared; first wrong decision per count, '
+                              f'invalid first, heading steps off: {wrong})')
+
+    def near_heading(d: Decision) -> bool:
         k = sent[d.stamp_ns]['step']
-        valid = d.status.faults == 0
-        before_state = core.state
-        decision = core.decide([fixes.latitude_deg[k]], [fixes.longitude_deg[k]],
-                               [fixes.ellipsoid_height_m[k]],
-                               [d.status.heading_deg], valid=[valid], t_s=d.stamp_ns / 1e9)
-        if i == 0 and d.inputs_used != int(decision.inputs_used[0]):
-            assert d.inputs_used > int(before_state.inputs_used[0]), (i, k)  # nothing lost
-            core.state = GuidanceState(control_on=np.array([d.status.control_on]),
-                                       released=np.array([d.released]),
-                                       inputs_used=np.array([d.inputs_used]))
-            reseeded = True
-            continue
-        assert d.released == tuple(bool(v) for v in decision.released[0]), (i, k)
-        assert d.inputs_used == int(decision.inputs_used[0]), (i, k)
-        assert not valid or d.status.heading_deg == drop.heading_deg[k], (i, k)
+        return bool(np.isin(d.status.heading_deg,
+                            drop.heading_deg[max(k + min(HEADING_STEP_OFFSETS), 0):
+                                             k + max(HEADING_STEP_OFFSETS) + 1]))
+    stale = [(i, d.status.heading_deg) for i, d in enumerate(after)
+             if d.status.faults == 0 and not near_heading(d)]
+    assert not stale, stale  # each fix decided with a heading of its step or a near one
     first = after[0]
     print(f'restart: no command for {(first.stamp_ns - last.stamp_ns) / 1e9:.2f} s of wall '
-          f'time ({len(faulty)} decisions without a heading after it)')
+          f'time ({len(faulty)} decisions without a heading after it; {lost} of the '
+          f'{len(unheard)} fixes sent before the first decision heard were decided validly '
+          f'{"after an invalid one " if invalid_first else ""}before it, headings {late} '
+          f'steps off; without them the core would first differ at decision '
+          f'{wrong[(0, False, 0)]}; {len(compared)} of {len(after)} decisions compared)')
     new_risers = sum(n and not p for n, p in zip(first.released, saved.released))
-    if law == 'paper' and not reseeded:  # see the known gap above
+    if lost == 0 and not invalid_first:  # the first decision heard is the node's first
         assert first.inputs_used == saved.inputs_used + new_risers
     assert min(d.inputs_used for d in after) >= saved.inputs_used
 
