@@ -244,20 +244,19 @@ def sim_log_time_ns(sim_now_ns: int, stamp_ns: int | None, clock_step_ns: int) -
     return sim_now_ns
 
 
-def landing_step_recorded(reached_ns: Mapping[str, int], landed_ns: int | None) -> bool:
-    """Tell whether every step stream seen has a message stamped at or after the landing.
+def last_step_recorded(reached_ns: Mapping[str, int], last_ns: int) -> bool:
+    """Tell whether every step stream seen has a message stamped ``last_ns`` or later.
 
     Args:
         reached_ns: latest stamp written per step stream, ns (-1: none seen).
-        landed_ns: stamp of the first PlantState with ``landed``, ns (None: not landed).
+        last_ns: the last step to wait for, ns (the last guidance status after the
+            landing: the guidance decides no step after it; -1: none).
 
     DDS does not order the messages of different writers, and a reliable message repaired
-    after a loss arrives late: the truth that landed may come before the fix, heading or
+    after a loss arrives late: the last status may come before the fix, heading or
     command of its own step.
     """
-    if landed_ns is None:
-        return True
-    return all(reached < 0 or reached >= landed_ns for reached in reached_ns.values())
+    return all(reached < 0 or reached >= last_ns for reached in reached_ns.values())
 
 
 def message_class(type_name: str) -> Any:
@@ -374,7 +373,6 @@ class BagRecorderNode(Node):
         self._ack_pub = (self.create_publisher(Header, self.config.ack_topic, QOS_PLAN)
                          if self.config.ack_topic else None)
         self._step_ns = dict.fromkeys(STEP_STREAMS, -1)  # latest stamp written per stream
-        self._landed_ns: int | None = None  # stamp of the first landed PlantState
         self._acked_ns = -1
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.25, self.config.flush_period_s / 2.0), self._on_tick,
@@ -499,10 +497,8 @@ class BagRecorderNode(Node):
             return
         if topic.relative == TOPIC_TRUTH:
             markers = next(t.name for t in self._topics if t.relative == TOPIC_VIS_MARKERS)
-            landed = bool(deserialize_message(data, PlantState).landed)
-            if landed and self._landed_ns is None:
-                self._landed_ns = stamp
-            self._watch.on_truth(landed, time.monotonic(),
+            self._watch.on_truth(bool(deserialize_message(data, PlantState).landed),
+                                 time.monotonic(),
                                  expect_view=self.count_publishers(markers) > 0)
         elif topic.relative == TOPIC_STATUS:
             self._watch.on_status()
@@ -524,9 +520,9 @@ class BagRecorderNode(Node):
                                    'finishing')
             self.finished.set_result(True)
 
-    def landing_step_recorded(self) -> bool:
-        """Tell whether every step stream seen so far has reached the landing's step."""
-        return landing_step_recorded(self._step_ns, self._landed_ns)
+    def last_step_recorded(self) -> bool:
+        """Tell whether every step stream seen has reached the last status's step."""
+        return last_step_recorded(self._step_ns, self._step_ns[TOPIC_STATUS])
 
     @property
     def message_count(self) -> int:
@@ -591,16 +587,16 @@ def main(args: list[str] | None = None) -> int:
 def _drain(node: BagRecorderNode, executor: Executor, stop: StopSignals) -> None:
     """Record what is still queued or in flight after the landing.
 
-    Spins until every step stream has reached the landing's step and DRAIN_QUIET_S then
-    pass without a message (at most DRAIN_MAX_S): a busy recorder takes its topics in
-    creation order, so the last streams of the list may still wait in their queues when
-    the drop has landed, and a repaired message arrives late.
+    Spins until every step stream has reached the step of the last guidance status and
+    DRAIN_QUIET_S then pass without a message (at most DRAIN_MAX_S): a busy recorder
+    takes its topics in creation order, so the last streams of the list may still wait in
+    their queues when the drop has landed, and a repaired message arrives late.
     """
     deadline_s = time.monotonic() + DRAIN_MAX_S
     while not stop.requested and rclpy.ok() and time.monotonic() < deadline_s:
         before = node.message_count
         stop.spin_once(executor, DRAIN_QUIET_S)
-        if node.message_count == before and node.landing_step_recorded():
+        if node.message_count == before and node.last_step_recorded():
             return
 
 

@@ -7,8 +7,8 @@ import json
 from agas_common.conventions import GRAPH_TOPICS, QOS_LOCKSTEP, QOS_PLAN, QOS_SENSOR
 from agas_tools.recorder_node import (
     adapted_qos,
-    landing_step_recorded,
     LandingWatch,
+    last_step_recorded,
     leading_stamp_ns,
     recorder_arguments,
     sim_log_time_ns,
@@ -55,12 +55,12 @@ def test_landing_watch_waits_for_one_more_status_or_the_grace_time():
     assert by_time.complete
 
 
-def test_drain_waits_until_every_step_stream_seen_has_the_landing_step():
-    """The landed truth can arrive before the fix or command of its own step."""
-    assert landing_step_recorded({'clock': 5, 'fix': 4}, landed_ns=None)
-    assert not landing_step_recorded({'clock': 5, 'truth': 5, 'fix': 4}, landed_ns=5)
-    assert landing_step_recorded({'clock': 5, 'truth': 5, 'fix': 5}, landed_ns=5)
-    assert landing_step_recorded({'clock': 6, 'truth': 5, 'heading': -1}, landed_ns=5)
+def test_drain_waits_until_every_step_stream_seen_has_the_last_status_step():
+    """The last status can arrive before the fix or command of its own step."""
+    assert last_step_recorded({'clock': 5, 'fix': 4}, last_ns=-1)
+    assert not last_step_recorded({'clock': 5, 'truth': 5, 'fix': 3, 'status': 4}, last_ns=4)
+    assert last_step_recorded({'clock': 5, 'truth': 5, 'fix': 4, 'status': 4}, last_ns=4)
+    assert last_step_recorded({'clock': 6, 'status': 5, 'heading': -1}, last_ns=5)
 
 
 def test_landing_watch_waits_for_the_landing_view_when_a_view_node_is_there():
