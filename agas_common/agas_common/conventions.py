@@ -61,6 +61,9 @@ TOPIC_VIS_POSITION = 'visualization/position'
 TOPIC_VIS_MARKERS = 'visualization/markers'
 TOPIC_ARM = 'guidance/arm'
 TOPIC_RECORDER_ACK = 'recorder/recorded'
+"""With ``agas sitl --record``: the recorder acknowledges each recorded step here and the
+plant does not integrate past a step it has not acknowledged (recorder ``ack_topic``,
+plant ``step_ack_topic``), so a SIGKILLed recorder loses at most one step of sim time."""
 TOPIC_ROSOUT = '/rosout'
 
 FRAME_MAP = 'map'

@@ -500,11 +500,11 @@ def gps_error_sequences_enu_m(rngs: Sequence[np.random.Generator],
         given = list(n_samples)
         if len(given) != len(rngs):
             raise ValueError(f'n_samples has {len(given)} entries for {len(rngs)} rngs')
+        for count in given:
+            _validate_common(count, sample_period_s)
     else:
-        given = [n_samples] * len(rngs)
         _validate_common(n_samples, sample_period_s)
-    for count in given:
-        _validate_common(count, sample_period_s)
+        given = [n_samples] * len(rngs)
     counts = np.array([int(c) for c in given], dtype=np.int64)
     width = int(counts.max()) if counts.size else 0
     errors = np.zeros((len(rngs), width, 3))

@@ -85,10 +85,6 @@ RECORDER_MODULE = 'agas_tools.recorder_node'
 STARTUP_TIMEOUT_S = 60.0
 """Longest wall time to the first step (processes, planning, discovery), at least the
 stall timeout: a loaded machine may take many seconds to start six Python processes."""
-RECORDER_ACK_TOPIC = TOPIC_RECORDER_ACK
-"""With ``--record``: the recorder acknowledges each recorded step here and the plant does
-not integrate past a step it has not acknowledged (recorder ``ack_topic``, plant
-``step_ack_topic``), so a SIGKILLed recorder loses at most one step of sim time."""
 RECORDER_CLOSE_TIMEOUT_S = 15.0
 """Wall time the recorder gets after touchdown to write its last messages and close."""
 
@@ -569,7 +565,7 @@ class SitlSupervisor:
             cmd = [sys.executable, '-m', RECORDER_MODULE,
                    *recorder_arguments(opts.record, run=metadata, stop_when_landed=True,
                                        use_sim_time=True, overwrite=opts.overwrite,
-                                       ack_topic=RECORDER_ACK_TOPIC),
+                                       ack_topic=TOPIC_RECORDER_ACK),
                    '-r', f'__ns:={NAMESPACE}']
             self.recorder = self._start(RECORDER_NAME, cmd, env, run.logs)
             self._wait(lambda: node.node_present(RECORDER_NAME), executor, startup_s,
@@ -600,7 +596,7 @@ class SitlSupervisor:
                  f'{node.plan.t_s[-1]:.0f} s planned')
         plant_params = write_plant_params(run, carp, opts.rate)
         cmd = PLANT.command(plant_params, f'wait_for_subscribers:={barrier[PLANT.name]}',
-                            *([f'step_ack_topic:={RECORDER_ACK_TOPIC}']
+                            *([f'step_ack_topic:={TOPIC_RECORDER_ACK}']
                               if self.recorder is not None else []))
         self._start(PLANT.name, cmd, env, run.logs)
         plant_started_s = time.monotonic()
