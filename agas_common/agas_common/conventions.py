@@ -99,7 +99,8 @@ QOS_PLAN = QoSProfile(
 #: Subscribing to plans: transient local delivers each publisher's latest plan to a late
 #: joiner, and a reader history of one would keep only the last of them to arrive (a
 #: restarted guidance would see another publisher's plan and lose the planner's); with
-#: room for several, every offered plan reaches the callback and the guidance chooses.
+#: room for several, every offered plan reaches the callback and the guidance chooses
+#: (the depth of 10 is judgment).
 QOS_PLAN_SUBSCRIPTION = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,

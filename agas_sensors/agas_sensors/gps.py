@@ -420,7 +420,7 @@ COMPILED_FILTER_MIN_SERIES = 64
 """From this many series (drops x axes) on, :func:`linear_filter` runs compiled (numba).
 
 A batch study has numba loaded already (the plant's stepping loop); a node's one drop keeps
-to numpy and does not load it.
+to numpy and does not load it. The threshold is judgment.
 """
 
 _FILTER_KERNEL: Callable[..., None] | None = None
