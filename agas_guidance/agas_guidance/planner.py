@@ -99,8 +99,7 @@ def _frozen_2d(name: str, value: ArrayLike) -> FloatArray:
 
 
 _DIRECT_COUNT_MAX_DROPS = 8
-"""Up to this many plans, ``Plan._count_above`` counts directly instead of searching
-(judgment)."""
+"""Up to this many plans ``Plan._count_above`` counts directly, not by search (judgment)."""
 
 
 @dataclass(frozen=True)
