@@ -42,7 +42,6 @@ __all__ = ['Plant', 'PlantState']
 
 FloatArray = NDArray[np.float64]
 
-_DEG_TO_RAD = math.pi / 180.0
 
 # The density table and its look-up constants, as atmosphere.air_density_kg_m3 uses them.
 _DENSITY = (atmosphere._DENSITY_TABLE_KG_M3, atmosphere._DENSITY_SLOPE_KG_M3,
@@ -295,8 +294,7 @@ class Plant:
                  trace_rows: int = 0) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.int64]]:
         """Advance ``n_steps`` plant steps (the one stepping loop of the package).
 
-        The steps run in one kernel (:mod:`agas_sim_plant.stepping`), with the
-        heading's sines and cosines at every RK4 stage time computed here by numpy.
+        The steps run in one kernel (:mod:`agas_sim_plant.stepping`).
 
         Args:
             released_cmd: Riser command, as for :meth:`step`.
@@ -337,21 +335,13 @@ class Plant:
         decay_half = np.ascontiguousarray(response_decay(active, 0.5 * dt_s, self._actuator))
         decay_full = np.ascontiguousarray(response_decay(active, dt_s, self._actuator))
         controlled = bool(np.any(target) or np.any(response))
-        if controlled:
-            # Heading at the start, middle and end of every step, as glide_enu had it:
-            # t0 = steps * dt, t0 + 0.5 dt, t0 + dt; heading = (h0 + rate t) deg -> rad.
-            t0_s = np.arange(self._steps, self._steps + n_steps, dtype=np.int64) * dt_s
-            t_s = np.stack([t0_s, t0_s + 0.5 * dt_s, t0_s + dt_s], axis=1)
-            heading_rad = (self._heading0_deg[drops] + self._turn_rate_deg_s[drops]
-                           * t_s[:, :, np.newaxis]) * _DEG_TO_RAD
-            sin_h, cos_h = np.sin(heading_rad), np.cos(heading_rad)
-        else:
-            sin_h = cos_h = np.zeros((1, 3, 1))
         wind = self._wind
         trace = np.empty((drops.size, n_steps if trace_rows else 0, trace_rows))
         constants = self._constants
         drop_steps, landed, landing_t_s = advance_drops(
-            state, response, target, decay_half, decay_full, sin_h, cos_h, controlled,
+            state, response, target, decay_half, decay_full,
+            np.ascontiguousarray(self._heading0_deg[drops]),
+            np.ascontiguousarray(self._turn_rate_deg_s[drops]), controlled,
             np.ascontiguousarray(self._row_base[drops], dtype=np.int64),
             (wind.altitude_m, wind._inv_uniform_step_per_m, wind._east, wind._north,
              wind._east_slope, wind._north_slope),

@@ -8,13 +8,18 @@ more than it saves (:data:`COMPILED_FROM_DROPS`). The kernel is the arithmetic o
 ``atmosphere.air_density_kg_m3`` and the actuator response of ``plant.py`` written out
 per drop, operation for operation and in the same order, with only + - * / and sqrt
 (IEEE-754 exact in both modes: numba does not contract them into fused multiply-adds
-without ``fastmath``, and CPython never does), so its results are those of the numpy
-expressions to the bit (``tests/core/test_plant_stepping.py`` checks both modes). The
-transcendental functions stay in numpy outside the loop: the caller passes the sines and
-cosines of the heading at every RK4 stage time, and the actuator decay factors.
+without ``fastmath``, and CPython never does), and the sine and cosine of the heading
+from the C library (``math.sin`` / ``math.cos`` in both modes, the functions numpy's
+``np.sin`` / ``np.cos`` call for doubles on the machines this runs on), so its results
+are those of the numpy expressions to the bit (``tests/core/test_plant_stepping.py``
+checks both modes against numpy).
 
 Every drop is stepped on its own (the numpy form was element-wise per drop already),
-so a drop's result does not depend on the others.
+so a drop's result does not depend on the others, nor on how the drops are split over
+threads: compiled and called from the main thread, the drops are shared out over the
+cores (numba's ``prange`` on its workqueue threading layer); from any other thread (a
+Dask worker's task threads) a serial build of the same kernel runs, since that layer
+must not be entered by two threads at once.
 """
 
 from __future__ import annotations
@@ -22,8 +27,11 @@ from __future__ import annotations
 import ast
 import inspect
 import math
+import os
 import sys
 import textwrap
+import threading
+import types
 from typing import Any, Callable
 
 import numpy as np
@@ -52,16 +60,45 @@ def use_compiled(n_drops: int) -> bool:
 
 
 def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
-    """Return the compiled kernel (numba imported on first use, compiled code cached)."""
-    global _KERNEL
-    if _KERNEL is None:
+    """Return the compiled kernel for the calling thread (numba imported on first use).
+
+    The main thread gets the parallel build (drops over the cores), every other thread
+    the serial one; both are the same source, compiled once and cached on disk.
+    """
+    global _PARALLEL, _SERIAL, prange
+    main = threading.current_thread() is threading.main_thread()
+    kernel = _PARALLEL if main else _SERIAL
+    if kernel is None:
         import numba
 
-        _KERNEL = numba.njit(cache=True, nogil=True)(_advance_kernel)
-    return _KERNEL
+        if 'NUMBA_THREADING_LAYER' not in os.environ:
+            # Fork-safe (a study may be followed by forked children) and always present;
+            # not entered by two threads at once: only the main thread runs in parallel.
+            numba.config.THREADING_LAYER = 'workqueue'  # type: ignore[attr-defined]
+        prange = numba.prange
+        if main:
+            kernel = _PARALLEL = numba.njit(cache=True, nogil=True, parallel=True)(
+                _advance_kernel)
+        else:
+            kernel = _SERIAL = numba.njit(cache=True, nogil=True)(_serial_kernel())
+    return kernel
 
 
-_KERNEL: Callable[..., None] | None = None
+def _serial_kernel() -> Callable[..., None]:
+    """Return a copy of the kernel function under its own name (its own cache entry)."""
+    serial = types.FunctionType(_advance_kernel.__code__, _advance_kernel.__globals__,
+                                '_advance_kernel_serial')
+    serial.__qualname__ = '_advance_kernel_serial'
+    return serial
+
+
+_DEG_TO_RAD = math.pi / 180.0
+
+prange = range
+"""The kernel's loop over drops: ``range``, rebound to ``numba.prange`` when compiling."""
+
+_PARALLEL: Callable[..., None] | None = None
+_SERIAL: Callable[..., None] | None = None
 _INTERPRETED: Callable[..., None] | None = None
 
 
@@ -79,50 +116,34 @@ class _ChainedSubscripts(ast.NodeTransformer):
         return ast.Subscript(value=value, slice=node.slice.elts[-1], ctx=node.ctx)
 
 
-class _ListAllocators:
-    """The numpy allocators the kernel calls, returning nested lists of Python numbers."""
-
-    @staticmethod
-    def empty(shape: tuple[int, ...]) -> list[Any]:
-        """Nested lists of 0.0 of ``shape`` (``np.empty`` / ``np.zeros``)."""
-        if len(shape) == 1:
-            return [0.0] * shape[0]
-        return [_ListAllocators.empty(shape[1:]) for _ in range(shape[0])]
-
-    zeros = empty
-
-    @staticmethod
-    def arange(stop: int) -> list[int]:
-        """``list(range(stop))`` (``np.arange``)."""
-        return list(range(stop))
-
-
 def _interpreted() -> Callable[..., None]:
     """Return the kernel for nested Python lists: its source, subscripts chained.
 
     The same statements run on Python floats, which are IEEE-754 doubles as numba's are;
-    only the indexing (``a[i][j]``) and the allocation of the work arrays differ.
+    only the indexing (``a[i][j]``) differs.
     """
     global _INTERPRETED
     if _INTERPRETED is None:
         tree = ast.parse(textwrap.dedent(inspect.getsource(_advance_kernel)))
         tree = ast.fix_missing_locations(_ChainedSubscripts().visit(tree))
-        namespace: dict[str, Any] = {'np': _ListAllocators, 'math': math}
+        namespace: dict[str, Any] = {'math': math, 'prange': range}
         exec(compile(tree, inspect.getfile(_advance_kernel), 'exec'), namespace)
         _INTERPRETED = namespace['_advance_kernel']
     return _INTERPRETED
 
 
-def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_h,
-                    controlled, row_base, wind_grid, wind_inv_step, wind_east, wind_north,
-                    wind_east_slope, wind_north_slope, ground_msl_m, rho_table, rho_slope,
-                    rho_limits, mass_kg, weight_n, half_drag_area_m2, apparent_volume_m3,
-                    dt_s, steps0, n_steps, trace, n_trace, landed, landing_t_s,
+def _advance_kernel(state, response, target, decay_half, decay_full, heading0_deg,
+                    turn_rate_deg_s, deg_to_rad, controlled, row_base, wind_grid,
+                    wind_inv_step, wind_east, wind_north, wind_east_slope, wind_north_slope,
+                    ground_msl_m, rho_table, rho_slope, rho_limits, mass_kg, weight_n,
+                    half_drag_area_m2, apparent_volume_m3, dt_s, steps0, n_steps, trace,
+                    n_trace, landed, landing_t_s,
                     drop_steps):  # pragma: no cover - compiled, or run from its rewritten source
     """Step every drop (column) of ``state`` ``n_steps`` times; see :func:`advance_drops`.
 
-    Step-major like the numpy form: each RK4 stage is done for every flying drop before
-    the next, so the drops' independent chains of divisions and square roots overlap.
+    Drop-major: each drop flies its steps with its state in local variables, and the
+    drops are independent iterations of the outer loop (``prange``: split over the cores
+    when compiled for the main thread).
     """
     m = len(landed)
     half = 0.5 * dt_s
@@ -134,59 +155,94 @@ def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_
     h_min, h_max = rho_limits[0], rho_limits[1]
     radius_m, geo_min_m, inv_cell_m = rho_limits[2], rho_limits[3], rho_limits[4]
     last_cell = len(rho_table) - 2
-    k = np.empty((4, 6, m))
-    stage_y = np.empty((6, m))
-    glide = np.zeros((3, 2, m))
-    response_end = np.empty((2, m))
-    active = np.arange(m)
-    n_active = m
-    for j in range(m):
-        drop_steps[j] = n_steps
-    for s in range(n_steps):
-        if n_active == 0:
-            break
-        t0_s = (steps0 + s) * dt_s
-        for a in range(n_active):
-            j = active[a]
-            r0 = response[0, j]
-            r1 = response[1, j]
+    for j in prange(m):
+        x0 = state[0, j]
+        x1 = state[1, j]
+        x2 = state[2, j]
+        x3 = state[3, j]
+        x4 = state[4, j]
+        x5 = state[5, j]
+        r0 = response[0, j]
+        r1 = response[1, j]
+        tx = target[0, j]
+        ty = target[1, j]
+        drop_half = decay_half[j]
+        drop_full = decay_full[j]
+        base = row_base[j]
+        h0_deg = heading0_deg[j]
+        rate_deg_s = turn_rate_deg_s[j]
+        steps_j = n_steps
+        e0 = e1 = 0.0
+        ge0 = gn0 = ge1 = gn1 = ge2 = gn2 = 0.0
+        k00 = k01 = k02 = k03 = k04 = k05 = 0.0
+        k10 = k11 = k12 = k13 = k14 = k15 = 0.0
+        k20 = k21 = k22 = k23 = k24 = k25 = 0.0
+        k30 = k31 = k32 = k33 = k34 = k35 = 0.0
+        for s in range(n_steps):
+            t0_s = (steps0 + s) * dt_s
             if controlled:
-                tx = target[0, j]
-                ty = target[1, j]
+                # Response at the start, middle and end of the step, rotated by the heading
+                # at those times (heading = h0 + rate t, deg) into the glide vector.
                 off0 = r0 - tx
                 off1 = r1 - ty
-                h0 = tx + off0 * decay_half[j]
-                h1 = ty + off1 * decay_half[j]
-                e0 = tx + off0 * decay_full[j]
-                e1 = ty + off1 * decay_full[j]
-                glide[0, 0, j] = r0 * sin_h[s, 0, j] + r1 * cos_h[s, 0, j]
-                glide[0, 1, j] = r0 * cos_h[s, 0, j] - r1 * sin_h[s, 0, j]
-                glide[1, 0, j] = h0 * sin_h[s, 1, j] + h1 * cos_h[s, 1, j]
-                glide[1, 1, j] = h0 * cos_h[s, 1, j] - h1 * sin_h[s, 1, j]
-                glide[2, 0, j] = e0 * sin_h[s, 2, j] + e1 * cos_h[s, 2, j]
-                glide[2, 1, j] = e0 * cos_h[s, 2, j] - e1 * sin_h[s, 2, j]
-                response_end[0, j] = e0
-                response_end[1, j] = e1
+                m0 = tx + off0 * drop_half
+                m1 = ty + off1 * drop_half
+                e0 = tx + off0 * drop_full
+                e1 = ty + off1 * drop_full
+                angle = (h0_deg + rate_deg_s * t0_s) * deg_to_rad
+                sin_h = math.sin(angle)
+                cos_h = math.cos(angle)
+                ge0 = r0 * sin_h + r1 * cos_h
+                gn0 = r0 * cos_h - r1 * sin_h
+                angle = (h0_deg + rate_deg_s * (t0_s + half)) * deg_to_rad
+                sin_h = math.sin(angle)
+                cos_h = math.cos(angle)
+                ge1 = m0 * sin_h + m1 * cos_h
+                gn1 = m0 * cos_h - m1 * sin_h
+                angle = (h0_deg + rate_deg_s * (t0_s + dt_s)) * deg_to_rad
+                sin_h = math.sin(angle)
+                cos_h = math.cos(angle)
+                ge2 = e0 * sin_h + e1 * cos_h
+                gn2 = e0 * cos_h - e1 * sin_h
             else:
-                response_end[0, j] = r0
-                response_end[1, j] = r1
-        for q in range(4):
-            # RK4 stage q at y (q = 0), y + half k1, y + half k2, y + dt k3.
-            stage = 0 if q == 0 else (2 if q == 3 else 1)
-            for a in range(n_active):
-                j = active[a]
+                e0 = r0
+                e1 = r1
+            for q in range(4):
+                # RK4 stage q at y (q = 0), y + half k1, y + half k2, y + dt k3 (its east
+                # and north do not enter the derivative).
                 if q == 0:
-                    for r in range(6):
-                        stage_y[r, j] = state[r, j]
-                elif q == 3:
-                    for r in range(6):
-                        stage_y[r, j] = state[r, j] + dt_s * k[2, r, j]
+                    y2 = x2
+                    y3 = x3
+                    y4 = x4
+                    y5 = x5
+                    glide_east = ge0
+                    glide_north = gn0
+                elif q == 1:
+                    y2 = x2 + half * k02
+                    y3 = x3 + half * k03
+                    y4 = x4 + half * k04
+                    y5 = x5 + half * k05
+                    glide_east = ge1
+                    glide_north = gn1
+                elif q == 2:
+                    y2 = x2 + half * k12
+                    y3 = x3 + half * k13
+                    y4 = x4 + half * k14
+                    y5 = x5 + half * k15
+                    glide_east = ge1
+                    glide_north = gn1
                 else:
-                    for r in range(6):
-                        stage_y[r, j] = state[r, j] + half * k[q - 1, r, j]
-                up = stage_y[2, j]
+                    y2 = x2 + dt_s * k22
+                    y3 = x3 + dt_s * k23
+                    y4 = x4 + dt_s * k24
+                    y5 = x5 + dt_s * k25
+                    glide_east = ge2
+                    glide_north = gn2
+                if not controlled:
+                    glide_east = 0.0
+                    glide_north = 0.0
                 # Wind look-up (WindProfile._lookup).
-                clipped = up
+                clipped = y2
                 if clipped < g0:
                     clipped = g0
                 if clipped > g_last:
@@ -207,11 +263,11 @@ def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_
                 if level > top_level:
                     level = top_level
                 offset_m = clipped - wind_grid[level]
-                flat = level + row_base[j]
+                flat = level + base
                 east_w = wind_east[flat] + offset_m * wind_east_slope[flat]
                 north_w = wind_north[flat] + offset_m * wind_north_slope[flat]
                 # ISA density (atmosphere.air_density_kg_m3).
-                h = up + ground_msl_m
+                h = y2 + ground_msl_m
                 if h < h_min:
                     h = h_min
                 if h > h_max:
@@ -221,56 +277,72 @@ def _advance_kernel(state, response, target, decay_half, decay_full, sin_h, cos_
                 index = int(cell)
                 if index > last_cell:
                     index = last_cell
-                frac = cell - index
-                rho = rho_table[index] + frac * rho_slope[index]
+                rho = rho_table[index] + (cell - index) * rho_slope[index]
                 # Equations of motion (dynamics.state_derivative).
-                air_east = stage_y[3, j] - east_w
-                air_north = stage_y[4, j] - north_w
-                air_up = stage_y[5, j]
-                airspeed = math.sqrt(air_east * air_east + air_north * air_north
-                                     + air_up * air_up)
+                air_east = y3 - east_w
+                air_north = y4 - north_w
+                airspeed = math.sqrt(air_east * air_east + air_north * air_north + y5 * y5)
                 drag_per_speed = (half_drag_area_m2 * rho) * airspeed
                 alpha33 = apparent_volume_m3 * rho
                 mass_horizontal = mass_kg + 0.5 * alpha33
                 mass_vertical = mass_kg + alpha33
-                if controlled:
-                    glide_east = glide[stage, 0, j]
-                    glide_north = glide[stage, 1, j]
+                d3 = (weight_n * glide_east - drag_per_speed * air_east) / mass_horizontal
+                d4 = (weight_n * glide_north - drag_per_speed * air_north) / mass_horizontal
+                d5 = (-weight_n - drag_per_speed * y5) / mass_vertical
+                if q == 0:
+                    k00, k01, k02, k03, k04, k05 = y3, y4, y5, d3, d4, d5
+                elif q == 1:
+                    k10, k11, k12, k13, k14, k15 = y3, y4, y5, d3, d4, d5
+                elif q == 2:
+                    k20, k21, k22, k23, k24, k25 = y3, y4, y5, d3, d4, d5
                 else:
-                    glide_east = 0.0
-                    glide_north = 0.0
-                k[q, 0, j] = stage_y[3, j]
-                k[q, 1, j] = stage_y[4, j]
-                k[q, 2, j] = stage_y[5, j]
-                k[q, 3, j] = (weight_n * glide_east - drag_per_speed * air_east) / mass_horizontal
-                k[q, 4, j] = (weight_n * glide_north
-                              - drag_per_speed * air_north) / mass_horizontal
-                k[q, 5, j] = (-weight_n - drag_per_speed * air_up) / mass_vertical
-        kept = 0
-        for a in range(n_active):
-            j = active[a]
-            for r in range(6):
-                k23 = k[1, r, j] + k[2, r, j]
-                stage_y[r, j] = state[r, j] + sixth * (k[0, r, j] + 2.0 * k23 + k[3, r, j])
-            response[0, j] = response_end[0, j]
-            response[1, j] = response_end[1, j]
-            if stage_y[2, j] <= 0.0:
+                    k30, k31, k32, k33, k34, k35 = y3, y4, y5, d3, d4, d5
+            n0 = x0 + sixth * (k00 + 2.0 * (k10 + k20) + k30)
+            n1 = x1 + sixth * (k01 + 2.0 * (k11 + k21) + k31)
+            n2 = x2 + sixth * (k02 + 2.0 * (k12 + k22) + k32)
+            n3 = x3 + sixth * (k03 + 2.0 * (k13 + k23) + k33)
+            n4 = x4 + sixth * (k04 + 2.0 * (k14 + k24) + k34)
+            n5 = x5 + sixth * (k05 + 2.0 * (k15 + k25) + k35)
+            r0 = e0
+            r1 = e1
+            touched = n2 <= 0.0
+            if touched:
                 # Linear interpolation to altitude 0 inside the step.
-                frac = state[2, j] / (state[2, j] - stage_y[2, j])
-                for r in range(6):
-                    state[r, j] = state[r, j] + frac * (stage_y[r, j] - state[r, j])
-                state[2, j] = 0.0
+                frac = x2 / (x2 - n2)
+                x0 = x0 + frac * (n0 - x0)
+                x1 = x1 + frac * (n1 - x1)
+                x3 = x3 + frac * (n3 - x3)
+                x4 = x4 + frac * (n4 - x4)
+                x5 = x5 + frac * (n5 - x5)
+                x2 = 0.0
                 landed[j] = True
                 landing_t_s[j] = t0_s + frac * dt_s
-                drop_steps[j] = s + 1
+                steps_j = s + 1
             else:
-                for r in range(6):
-                    state[r, j] = stage_y[r, j]
-                active[kept] = j
-                kept += 1
-            for r in range(n_trace):
-                trace[j, s, r] = state[r, j]
-        n_active = kept
+                x0, x1, x2, x3, x4, x5 = n0, n1, n2, n3, n4, n5
+            if n_trace > 0:
+                trace[j, s, 0] = x0
+            if n_trace > 1:
+                trace[j, s, 1] = x1
+            if n_trace > 2:
+                trace[j, s, 2] = x2
+            if n_trace > 3:
+                trace[j, s, 3] = x3
+            if n_trace > 4:
+                trace[j, s, 4] = x4
+            if n_trace > 5:
+                trace[j, s, 5] = x5
+            if touched:
+                break
+        state[0, j] = x0
+        state[1, j] = x1
+        state[2, j] = x2
+        state[3, j] = x3
+        state[4, j] = x4
+        state[5, j] = x5
+        response[0, j] = r0
+        response[1, j] = r1
+        drop_steps[j] = steps_j
 
 
 def _static_lists(static: list[Any], cache: dict[tuple[int, ...], list[Any]] | None
@@ -286,8 +358,8 @@ def _static_lists(static: list[Any], cache: dict[tuple[int, ...], list[Any]] | N
 
 
 def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
-                  decay_half: FloatArray, decay_full: FloatArray, sin_h: FloatArray,
-                  cos_h: FloatArray, controlled: bool, row_base: NDArray[np.int64],
+                  decay_half: FloatArray, decay_full: FloatArray, heading0_deg: FloatArray,
+                  turn_rate_deg_s: FloatArray, controlled: bool, row_base: NDArray[np.int64],
                   wind: tuple[Any, ...], ground_msl_m: float, density: tuple[Any, ...],
                   constants: tuple[float, float, float, float], dt_s: float, steps0: int,
                   n_steps: int, trace: FloatArray, compiled: bool | None = None,
@@ -303,9 +375,9 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
         target: Shape (2, M): target glide vector held over the steps.
         decay_half: Shape (M,): response decay over half a step.
         decay_full: Shape (M,): response decay over a whole step.
-        sin_h: Shape (n_steps, 3, M): sine of the heading [rad] at the start, middle
-            and end of every step (used when ``controlled``).
-        cos_h: Shape (n_steps, 3, M): cosine of the heading, as ``sin_h``.
+        heading0_deg: Shape (M,): heading at release [deg]; the heading at time t is
+            ``heading0_deg + turn_rate_deg_s * t`` (used when ``controlled``).
+        turn_rate_deg_s: Shape (M,): turn rate [deg/s].
         controlled: Whether any drop has a non-zero target or response (otherwise
             the control force is exactly zero and the response is held).
         row_base: Shape (M,): flat index of each drop's first wind level.
@@ -341,19 +413,19 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
     table, slope, limits = density
     if compiled is None:
         compiled = use_compiled(m)
-    arrays: list[Any] = [state, response, target, decay_half, decay_full, sin_h, cos_h,
-                         row_base, trace, landed, landing_t_s, drop_steps]
+    arrays: list[Any] = [state, response, target, decay_half, decay_full, heading0_deg,
+                         turn_rate_deg_s, row_base, trace, landed, landing_t_s, drop_steps]
     static: list[Any] = [grid, east, north, east_slope, north_slope, table, slope, limits]
     if not compiled:
         arrays = [a.tolist() for a in arrays]
         static = _static_lists(static, cache)
-    (state_k, response_k, target_k, decay_half_k, decay_full_k, sin_k, cos_k, row_base_k,
-     trace_k, landed_k, landing_k, drop_steps_k) = arrays
+    (state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
+     row_base_k, trace_k, landed_k, landing_k, drop_steps_k) = arrays
     grid_k, east_k, north_k, east_slope_k, north_slope_k, table_k, slope_k, limits_k = static
     kernel = _compiled() if compiled else _interpreted()
-    kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, sin_k, cos_k,
-           bool(controlled), row_base_k, grid_k, float(inv_step), east_k, north_k, east_slope_k,
-           north_slope_k, float(ground_msl_m), table_k, slope_k, limits_k,
+    kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
+           _DEG_TO_RAD, bool(controlled), row_base_k, grid_k, float(inv_step), east_k,
+           north_k, east_slope_k, north_slope_k, float(ground_msl_m), table_k, slope_k, limits_k,
            *(float(c) for c in constants), float(dt_s), int(steps0), int(n_steps), trace_k,
            int(trace.shape[2]), landed_k, landing_k, drop_steps_k)
     if not compiled:

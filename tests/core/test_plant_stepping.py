@@ -9,6 +9,7 @@ not, on a uniform and a non-uniform wind grid, and every number must agree exact
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import math
 
 from agas_sim_plant import stepping
@@ -160,3 +161,37 @@ def test_interpreted_kernel_flies_the_compiled_tracks() -> None:
     assert_array_equal(compiled_state.landing_enu_m, interpreted_state.landing_enu_m)
     assert_array_equal(compiled_state.landing_t_s, interpreted_state.landing_t_s)
     assert_array_equal(compiled_state.response_body, interpreted_state.response_body)
+
+
+def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread() -> None:
+    """A study's drops land on the same bits in the main thread and in any other.
+
+    The main thread runs the kernel's parallel build (drops over the cores), other threads
+    (a Dask worker's tasks) its serial build: neither the thread nor how the drops are
+    shared out may change a number, and two threads may step plants at once.
+    """
+    rng = np.random.default_rng(21)
+    n = 40
+    wind = random_profiles(rng, n, np.arange(0.0, 1501.0, 50.0))
+    pos = np.column_stack([rng.normal(0, 50, n), rng.normal(0, 50, n),
+                           rng.uniform(300.0, 600.0, n)])
+    heading0 = rng.uniform(0.0, 360.0, n)
+    rate = rng.normal(1.8, 1.0, n)
+    commands = [rng.random((n, 4)) < 0.3 for _ in range(60)]
+
+    def fly() -> tuple[np.ndarray, np.ndarray]:
+        plant = Plant(C9, wind, pos, heading0, rate, dt_s=0.05, ground_msl_m=150.0)
+        for command in commands:
+            plant.step(command, 1.0)
+        plant.fly_to_ground(np.zeros((n, 4), dtype=bool))
+        return plant.state.landing_enu_m, plant.state.landing_t_s
+
+    main = fly()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        others = [future.result(timeout=600) for future in
+                  [pool.submit(fly), pool.submit(fly)]]
+    for landing_enu_m, landing_t_s in others:
+        assert_array_equal(landing_enu_m, main[0])
+        assert_array_equal(landing_t_s, main[1])
+    assert np.isfinite(main[1]).all()
+    assert stepping._PARALLEL is not None and stepping._SERIAL is not None  # both builds ran
