@@ -152,6 +152,95 @@ def sensor_sample_counts(scenario: DropScenario, gps_period_ns: int, compass_per
             scenario.n_sensor_samples * control_ns // compass_period_ns + 1)
 
 
+def _plant(scenarios: Sequence[DropScenario], release_enu_m: NDArray[np.float64],
+           models: ModelParams, guidance: GuidanceParams) -> Plant:
+    """Return the plant of the scenarios' drops, released at ``release_enu_m``."""
+    config = common_config(scenarios)
+    return Plant(
+        models.canopy_for(config.canopy),
+        WindProfile.stack([s.actual_wind for s in scenarios]),
+        initial_pos_enu_m=release_enu_m,
+        initial_heading_deg=np.array([s.initial_heading_deg for s in scenarios]),
+        turn_rate_deg_s=np.array([s.turn_rate_deg_s for s in scenarios]),
+        actuator=replace(models.actuator, budget_inputs=guidance.budget_inputs,
+                         enforce_budget=guidance.enforce_budget),
+        dt_s=config.dt_s, ground_msl_m=config.ground_msl_m)
+
+
+Record = dict[str, list[NDArray[Any]]]
+"""Per sample instant, the recorded drops' ``t_s``, ``pos``, ``fix`` and ``released``."""
+
+
+def _fly_guided(plant: Plant, gps: GpsEmulator, compass: CompassEmulator,
+                control: GuidanceController, fix_period_ns: int, compass_period_ns: int,
+                period_s: float, n_rec: int, progress: ProgressCallback | None) -> Record:
+    """Fly the closed loop to the ground, one sample period per plant step; record drops."""
+    n = plant.n_drops
+    rec: Record = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
+    k = 0
+    while True:
+        state = plant.state
+        active = ~state.landed
+        if not active.any():
+            break
+        stamp_ns = k * fix_period_ns
+        lat, lon, alt = gps.fix_geodetic(k, state.pos_enu_m)
+        heading_deg = heading_via_quaternion_deg(
+            compass.heading_deg(stamp_ns // compass_period_ns, state.heading_deg))
+        fix_enu_m = control.fix_to_enu_m(lat, lon, alt)
+        decision = control.decide_enu(fix_enu_m, heading_deg, valid=active,
+                                      t_s=stamp_ns / NS_PER_S)
+        command = decision.released & active[:, None]
+        if n_rec:
+            rec['t_s'].append(state.t_s[:n_rec].copy())
+            rec['pos'].append(state.pos_enu_m[:n_rec].copy())
+            rec['fix'].append(fix_enu_m[:n_rec].copy())
+            rec['released'].append(command[:n_rec].copy())
+        plant.step(command, period_s)
+        k += 1
+        if progress is not None:
+            progress(int(plant.state.landed.sum()), n)
+    return rec
+
+
+UNCONTROLLED_CHUNK_PERIODS = 25
+"""Sample periods per plant call of an uncontrolled flight (progress is reported per call)."""
+
+
+def _fly_uncontrolled(plant: Plant, recorded: Plant | None, gps: GpsEmulator, period_s: float,
+                      progress: ProgressCallback | None) -> Record:
+    """Fly every drop to the ground with no riser released, many periods per plant call.
+
+    ``recorded`` is a plant of the first drops alone, or None (each drop is stepped on its own, so
+    they fly the same bits in both), flown to the ground with every step traced: its
+    record is what one step per sample period would have recorded, up to the sample at
+    which the last of all drops lands (a landed drop repeats its touchdown).
+    """
+    n = plant.n_drops
+    steps = plant.steps_in(period_s)
+    command = np.zeros((n, 4), dtype=bool)
+    while not plant.all_landed:
+        plant.step(command, UNCONTROLLED_CHUNK_PERIODS * period_s)
+        if progress is not None:
+            progress(int(plant.state.landed.sum()), n)
+    n_samples = -(-plant.steps // steps)  # sample periods until the last drop landed
+    rec: Record = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
+    if recorded is None:
+        return rec
+    tracks = recorded.fly_to_ground(np.zeros((recorded.n_drops, 4), dtype=bool))
+    final = recorded.state
+    landed_after = np.array([track.shape[0] - 1 for track in tracks])  # steps to touchdown
+    for k in range(n_samples):
+        done = k * steps
+        down = done >= landed_after
+        pos = np.stack([track[min(done, len(track) - 1)] for track in tracks])
+        rec['t_s'].append(np.where(down, final.landing_t_s, done * plant.dt_s))
+        rec['pos'].append(pos)
+        rec['fix'].append(gps.fix_enu_m(k, pos))
+        rec['released'].append(np.zeros((recorded.n_drops, 4), dtype=bool))
+    return rec
+
+
 def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = None,
                    guidance: GuidanceParams = GuidanceParams(), origin: GeoOrigin = GeoOrigin(),
                    plan: Plan | None = None, record_tracks: int = 0,
@@ -198,56 +287,29 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
     period_s, fix_period_ns, compass_period_ns = sensor_periods(
         config, gps_period_s, compass_period_s)
     phases = replace(phases, control_period_s=config.control_period_s)
-    plant = Plant(
-        models.canopy_for(config.canopy),
-        WindProfile.stack([s.actual_wind for s in scenarios]),
-        initial_pos_enu_m=release_enu_m,
-        initial_heading_deg=np.array([s.initial_heading_deg for s in scenarios]),
-        turn_rate_deg_s=np.array([s.turn_rate_deg_s for s in scenarios]),
-        actuator=replace(models.actuator, budget_inputs=guidance.budget_inputs,
-                         enforce_budget=guidance.enforce_budget),
-        dt_s=config.dt_s, ground_msl_m=config.ground_msl_m)
+    plant = _plant(scenarios, release_enu_m, models, guidance)
     counts = [sensor_sample_counts(s, fix_period_ns, compass_period_ns) for s in scenarios]
-    gps = GpsEmulator([s.gps_seed for s in scenarios], [s.sa_on for s in scenarios],
-                      [c[0] for c in counts], origin, sample_period_s=period_s,
-                      sa_on_params=models.gps_sa_on, sa_off_params=models.gps_sa_off)
-    compass = CompassEmulator([s.compass_bias_deg for s in scenarios],
-                              [s.compass_seed for s in scenarios], [c[1] for c in counts],
-                              models.compass)
+    n_rec = min(int(record_tracks), n)
     control = GuidanceController(plan, origin, guidance, law=law_name, law_params=law_params,
                                  phases=phases)
     control.arm(np.ones(n, dtype=bool))
-    n_rec = min(int(record_tracks), n)
-    rec: dict[str, list[NDArray[Any]]] = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
-
-    k = 0
-    while True:
-        state = plant.state
-        active = ~state.landed
-        if not active.any():
-            break
-        stamp_ns = k * fix_period_ns
-        if law_name != 'none':
-            lat, lon, alt = gps.fix_geodetic(k, state.pos_enu_m)
-            heading_deg = heading_via_quaternion_deg(
-                compass.heading_deg(stamp_ns // compass_period_ns, state.heading_deg))
-            fix_enu_m = control.fix_to_enu_m(lat, lon, alt)
-            decision = control.decide_enu(fix_enu_m, heading_deg, valid=active,
-                                          t_s=stamp_ns / NS_PER_S)
-            command = decision.released & active[:, None]
-        else:
-            command = np.zeros((n, 4), dtype=bool)
-            # No guidance: the recorded drops' fixes are converted after the flight.
-            fix_enu_m = gps.fix_enu_m(k, state.pos_enu_m)
-        if n_rec:
-            rec['t_s'].append(state.t_s[:n_rec].copy())
-            rec['pos'].append(state.pos_enu_m[:n_rec].copy())
-            rec['fix'].append(fix_enu_m[:n_rec].copy())
-            rec['released'].append(command[:n_rec].copy())
-        plant.step(command, period_s)
-        k += 1
-        if progress is not None:
-            progress(int(plant.state.landed.sum()), n)
+    if law_name == 'none':
+        gps = GpsEmulator([s.gps_seed for s in scenarios[:n_rec]],
+                          [s.sa_on for s in scenarios[:n_rec]], [c[0] for c in counts[:n_rec]],
+                          origin, sample_period_s=period_s, sa_on_params=models.gps_sa_on,
+                          sa_off_params=models.gps_sa_off)
+        recorded = (_plant(scenarios[:n_rec], release_enu_m[:n_rec], models, guidance)
+                    if n_rec else None)
+        rec = _fly_uncontrolled(plant, recorded, gps, period_s, progress)
+    else:
+        gps = GpsEmulator([s.gps_seed for s in scenarios], [s.sa_on for s in scenarios],
+                          [c[0] for c in counts], origin, sample_period_s=period_s,
+                          sa_on_params=models.gps_sa_on, sa_off_params=models.gps_sa_off)
+        compass = CompassEmulator([s.compass_bias_deg for s in scenarios],
+                                  [s.compass_seed for s in scenarios], [c[1] for c in counts],
+                                  models.compass)
+        rec = _fly_guided(plant, gps, compass, control, fix_period_ns, compass_period_ns,
+                          period_s, n_rec, progress)
 
     if law_name == 'none' and n_rec:
         # All recorded fixes in one conversion (the receiver's geodetic round trip).

@@ -188,6 +188,11 @@ class Plant:
         return self._steps * self._dt_s
 
     @property
+    def steps(self) -> int:
+        """Plant steps flown since release (``t_s / dt_s``; the last drop's, once all landed)."""
+        return self._steps
+
+    @property
     def canopy(self) -> CanopyParams:
         """Canopy parameter set."""
         return self._canopy
