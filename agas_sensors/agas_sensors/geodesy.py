@@ -4,7 +4,11 @@ The simulation runs in a local tangent plane (REP-103 ENU: x east, y north, z up
 with its origin at the target on the ground; a ``sensor_msgs/NavSatFix`` carries WGS84
 latitude and longitude (degrees) and ellipsoidal height (metres). All ellipsoid maths is
 pymap3d's (``enu2geodetic`` / ``geodetic2enu``, WGS84 by default); this module only
-validates the origin and arranges arrays.
+validates the origin and arranges arrays. One step is written out here:
+:func:`ecef_to_geodetic_deg` is pymap3d's ``ecef2geodetic`` operation for operation (the
+same numpy functions in the same order, so the same bits, tested) without its per-call
+masks, which made it most of a guided decision's cost; points it would mask (on the
+polar axis or at the centre) go to pymap3d itself.
 
 Height above the target. The ENU up coordinate of a point is its distance above the
 origin's tangent plane, not its height: the plane leaves the ellipsoid as the distance
@@ -103,6 +107,59 @@ class GeoOrigin:
                                  self.ellipsoid_height_m)
 
 
+_WGS84 = pymap3d.Ellipsoid.from_name('wgs84')
+_A_M = _WGS84.semimajor_axis
+_B_M = _WGS84.semiminor_axis
+_E_M = np.sqrt(_A_M**2 - _B_M**2)  # as ecef2geodetic computes it (a numpy scalar)
+_LIM_PI2 = math.pi / 2 - np.finfo(np.float64).eps
+
+
+def ecef_to_geodetic_deg(x_m: NDArray[np.float64], y_m: NDArray[np.float64],
+                         z_m: NDArray[np.float64]
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                    NDArray[np.float64]]:
+    """WGS84 earth-centred coordinates to geodetic: ``pymap3d.ecef2geodetic`` for arrays.
+
+    You's (2000) closed form, as pymap3d 3.2 writes it, expression for expression. pymap3d
+    masks the points on the polar axis or at the centre (``isclose(u, 0)``,
+    ``isclose(hypot(x, y), 0)``) in every call; here a call with such a point is handed
+    to pymap3d whole.
+
+    Args:
+        x_m: (N,) earth-centred x, metres.
+        y_m: (N,) earth-centred y, metres.
+        z_m: (N,) earth-centred z, metres.
+
+    Returns:
+        ``(latitude_deg, longitude_deg, ellipsoid_height_m)``, each (N,).
+    """
+    x, y, z = (np.asarray(v, dtype=np.float64) for v in (x_m, y_m, z_m))
+    a, b, e = _A_M, _B_M, _E_M
+    r = np.sqrt(x**2 + y**2 + z**2)
+    u = np.sqrt(0.5 * (r**2 - e**2) + 0.5 * np.hypot(r**2 - e**2, 2 * e * z))
+    hxy = np.hypot(x, y)
+    if (np.abs(u) <= 1e-8).any() or (np.abs(hxy) <= 1e-8).any():  # isclose(., 0)
+        lat, lon, alt = pymap3d.ecef2geodetic(x, y, z, deg=True)
+        return (np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64),
+                np.asarray(alt, dtype=np.float64))
+    hue = np.hypot(u, e)
+    beta = np.arctan(hue / u * z / hxy)
+    beta += (((b * u - a * hue + e**2) * np.sin(beta))
+             / (a * hue * 1 / np.cos(beta) - e**2 * np.cos(beta)))
+    lat = np.arctan(a / b * np.tan(beta))
+    lat = np.where(beta >= _LIM_PI2, math.pi / 2, lat)
+    lat = np.where(beta <= -_LIM_PI2, -math.pi / 2, lat)
+    lon = np.arctan2(y, x)
+    cos_beta = np.cos(beta)
+    cos_beta = np.where(beta >= _LIM_PI2, 0, cos_beta)
+    cos_beta = np.where(beta <= -_LIM_PI2, 0, cos_beta)
+    alt = np.hypot(z - b * np.sin(beta), hxy - a * cos_beta)
+    inside = x**2 / a**2 + y**2 / a**2 + z**2 / b**2 < 1
+    if inside.any():
+        alt[inside] = -alt[inside]
+    return np.degrees(lat), np.degrees(lon), alt
+
+
 def enu_to_geodetic(pos_enu_m: ArrayLike, origin_latitude_deg: float,
                     origin_longitude_deg: float, origin_ellipsoid_height_m: float
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -126,9 +183,11 @@ def enu_to_geodetic(pos_enu_m: ArrayLike, origin_latitude_deg: float,
     pos = np.asarray(pos_enu_m, dtype=np.float64)
     if pos.ndim == 0 or pos.shape[-1] != 3:
         raise ValueError(f'pos_enu_m must have shape (..., 3), got {pos.shape}')
-    lat, lon, height = pymap3d.enu2geodetic(pos[..., 0], pos[..., 1], pos[..., 2],
-                                            origin.latitude_deg, origin.longitude_deg,
-                                            origin.ellipsoid_height_m, deg=True)
+    flat = pos.reshape(-1, 3)
+    # pymap3d.enu2geodetic: enu2ecef, then ecef2geodetic.
+    x, y, z = pymap3d.enu2ecef(flat[:, 0], flat[:, 1], flat[:, 2], origin.latitude_deg,
+                               origin.longitude_deg, origin.ellipsoid_height_m, deg=True)
+    lat, lon, height = ecef_to_geodetic_deg(x, y, z)
     shape = pos.shape[:-1]
     return (np.asarray(lat, dtype=np.float64).reshape(shape),
             np.asarray(lon, dtype=np.float64).reshape(shape),

@@ -1,8 +1,9 @@
 """Tests of ENU <-> geodetic conversion for the GPS fix (NavSatFix is WGS84 geodetic)."""
 
-from agas_sensors.geodesy import enu_to_geodetic, geodetic_to_enu, GeoOrigin
+from agas_sensors.geodesy import ecef_to_geodetic_deg, enu_to_geodetic, geodetic_to_enu, GeoOrigin
 import numpy as np
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
+import pymap3d
 import pytest
 
 ORIGINS = [GeoOrigin(), GeoOrigin(-45.0, 170.0, 0.0), GeoOrigin(70.0, 179.99, 2500.0)]
@@ -118,3 +119,19 @@ def test_local_to_geodetic_of_a_point_does_not_depend_on_the_others() -> None:
         for a, b in zip(together, alone):
             assert a[i] == b[0]
     assert_allclose(together[2] - origin.ellipsoid_height_m, pos_m[:, 2], rtol=0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize('origin', [(33.0, -114.3, 150.0), (-45.0, 170.0, 10.0),
+                                    (89.99, 10.0, 0.0), (0.0, 179.999, 3000.0)])
+def test_enu_to_geodetic_is_pymap3ds_to_the_bit(origin: tuple[float, float, float]) -> None:
+    """Our written-out ecef2geodetic gives pymap3d's numbers exactly, poles included."""
+    rng = np.random.default_rng(5)
+    pos = np.column_stack([rng.uniform(-1e5, 1e5, 20000), rng.uniform(-1e5, 1e5, 20000),
+                           rng.uniform(-500.0, 2e4, 20000)])
+    expected = pymap3d.enu2geodetic(pos[:, 0], pos[:, 1], pos[:, 2], *origin, deg=True)
+    for ours, theirs in zip(enu_to_geodetic(pos, *origin), expected):
+        assert_array_equal(ours, theirs)
+    # On the polar axis and at the centre pymap3d's own special cases apply.
+    x, y, z = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 2.0]), np.array([6.4e6, 0.0, 7e6])
+    for ours, theirs in zip(ecef_to_geodetic_deg(x, y, z), pymap3d.ecef2geodetic(x, y, z)):
+        assert_array_equal(ours, theirs)
