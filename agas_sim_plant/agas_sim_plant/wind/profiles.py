@@ -13,7 +13,8 @@ Conventions
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+import functools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -78,12 +79,6 @@ class WindProfile:
 
     altitude_m: FloatArray
     wind_enu_m_s: FloatArray
-    _east: FloatArray = field(init=False, repr=False)
-    _north: FloatArray = field(init=False, repr=False)
-    _east_slope: FloatArray = field(init=False, repr=False)
-    _north_slope: FloatArray = field(init=False, repr=False)
-    _inv_uniform_step_per_m: float = field(init=False, repr=False)
-    _row_base: NDArray[np.intp] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Validate and freeze the arrays, and precompute per-segment slopes.
@@ -106,6 +101,19 @@ class WindProfile:
             raise ValueError('altitude_m must be strictly increasing')
         altitude.setflags(write=False)
         wind.setflags(write=False)
+        object.__setattr__(self, 'altitude_m', altitude)
+        object.__setattr__(self, 'wind_enu_m_s', wind)
+
+    @functools.cached_property
+    def _tables(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float,
+                               NDArray[np.intp]]:
+        """Return the look-up tables, computed at the first look-up.
+
+        ``(east, north, east_slope, north_slope, inv_uniform_step_per_m, row_base)``, the
+        arrays flat by (drop, level). A drop's own profile in a study is only stacked, so
+        it never needs them.
+        """
+        altitude, wind = self.altitude_m, self.wind_enu_m_s
         step = np.diff(altitude)
         east = np.ascontiguousarray(wind[:, :, 0]).ravel()
         north = np.ascontiguousarray(wind[:, :, 1]).ravel()
@@ -119,12 +127,32 @@ class WindProfile:
         # multiplication instead of a binary search.
         uniform = altitude[0] + step[0] * np.arange(altitude.size)
         inv_uniform_step = 1.0 / step[0] if np.array_equal(uniform, altitude) else 0.0
-        object.__setattr__(self, '_inv_uniform_step_per_m', inv_uniform_step)
-        object.__setattr__(self, '_row_base', altitude.size * np.arange(wind.shape[0]))
-        for name, value in (('altitude_m', altitude), ('wind_enu_m_s', wind), ('_east', east),
-                            ('_north', north), ('_east_slope', east_slope.ravel()),
-                            ('_north_slope', north_slope.ravel())):
-            object.__setattr__(self, name, value)
+        return (east, north, east_slope.ravel(), north_slope.ravel(), inv_uniform_step,
+                altitude.size * np.arange(wind.shape[0]))
+
+    @property
+    def _east(self) -> FloatArray:
+        return self._tables[0]
+
+    @property
+    def _north(self) -> FloatArray:
+        return self._tables[1]
+
+    @property
+    def _east_slope(self) -> FloatArray:
+        return self._tables[2]
+
+    @property
+    def _north_slope(self) -> FloatArray:
+        return self._tables[3]
+
+    @property
+    def _inv_uniform_step_per_m(self) -> float:
+        return self._tables[4]
+
+    @property
+    def _row_base(self) -> NDArray[np.intp]:
+        return self._tables[5]
 
     @property
     def n_drops(self) -> int:
