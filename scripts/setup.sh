@@ -99,6 +99,13 @@ fi
 # start. Python checks each .pyc against its source, so an edited module never runs stale.
 "$VPY" -m compileall -q -j 0 "$WS/install" "$ROOT"/agas_{common,sim_plant,sensors,guidance,tools} \
   > /dev/null || die "byte-compiling the packages failed"
+# Build the hot loops ahead of time (agas_common/aot.py: numba.pycc, so that studies and
+# nodes need not load numba's compiler at each start); a no-op when the current sources
+# are built. Without the build everything runs, slower to start.
+"$VPY" "$ROOT/scripts/build_kernels.py" > "$STAMPS/kernels.log" 2>&1 \
+  || { cat "$STAMPS/kernels.log" >&2
+       die "building the compiled kernels failed (log: $STAMPS/kernels.log)" \
+           "a C compiler (gcc) and the Python headers are needed; see the log"; }
 
 # --- 5. the example guidance-law package (examples/agas_example_law), editable ---------------
 # A separate pip package that registers a law through the agas.guidance_laws entry point;

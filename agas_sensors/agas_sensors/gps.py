@@ -395,9 +395,10 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
     ``y[n] = z0 + b0 x[n]``, ``z_k = z_{k+1} + x[n] b_{k+1} - y[n] a_{k+1}`` and the last
     state ``x[n] b_m - y[n] a_m``, so that the results are equal to the bit
     (``tests/core/test_sensors_gps.py`` checks both paths against scipy). A few series (a
-    node's one drop) run in numpy, one vectorized update per sample; from
-    :data:`COMPILED_FILTER_MIN_SERIES` series on (a batch) the loop runs compiled. Either
-    way the sensor models do not import ``scipy.signal`` (a third of a second).
+    node's one drop) run in numpy, one vectorized update per sample, unless the loop is
+    built ahead of time; from :data:`COMPILED_FILTER_MIN_SERIES` series on (a batch) it runs
+    compiled. Either way the sensor models do not import ``scipy.signal`` (a third of a
+    second).
 
     Args:
         numerator: b, descending powers of z, as long as ``denominator``.
@@ -413,7 +414,7 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
     if numerator.size != order + 1 or denominator[0] != 1.0 or order < 1:
         raise ValueError('linear_filter needs a monic denominator and a numerator of its '
                          f'length, got {numerator!r} / {denominator!r}')
-    if x.shape[0] * x.shape[2] >= COMPILED_FILTER_MIN_SERIES:
+    if _ahead_of_time() is not None or x.shape[0] * x.shape[2] >= COMPILED_FILTER_MIN_SERIES:
         y = np.empty_like(x, dtype=np.float64)
         initial = np.zeros((x.shape[0], order, x.shape[2])) if zi is None else zi
         _compiled_filter()(np.ascontiguousarray(numerator, dtype=np.float64),
@@ -437,18 +438,43 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
 
 
 COMPILED_FILTER_MIN_SERIES = 64
-"""From this many series (drops x axes) on, :func:`linear_filter` runs compiled (numba).
+"""Without the ahead-of-time build, from this many series (drops x axes) on,
+:func:`linear_filter` runs compiled by numba at run time.
 
-A batch study has numba loaded already (the plant's stepping loop); a node's one drop keeps
-to numpy and does not load it. The threshold is judgment.
+A batch study then has numba loaded already (the plant's stepping loop); a node's one drop
+keeps to numpy and does not load it. The threshold is judgment. With the build
+(:mod:`agas_common.aot`, ``scripts/setup.sh``) the filter always runs compiled.
 """
 
+FILTER_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:,:,:], f8[:,:,:], f8[:,:,:])'
+"""numba signature of the filter loop's ahead-of-time build."""
+
 _FILTER_KERNEL: Callable[..., None] | None = None
+_AOT: list[Callable[..., None] | None] = []
+
+
+def _ahead_of_time() -> Callable[..., None] | None:
+    """Return the filter loop's ahead-of-time build, or None (looked up once per process)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_filter_kernel))
+    return _AOT[0]
+
+
+def build_ahead_of_time() -> str:
+    """Compile the filter loop ahead of time (``scripts/setup.sh``); return its path."""
+    from agas_common import aot
+
+    return str(aot.build(_filter_kernel, FILTER_AOT_SIGNATURE))
 
 
 def _compiled_filter() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
-    """Return the compiled filter loop (numba imported on first use, machine code cached)."""
+    """Return the compiled filter loop: built ahead of time, else by numba (cached)."""
     global _FILTER_KERNEL
+    ahead = _ahead_of_time()
+    if ahead is not None:
+        return ahead
     if _FILTER_KERNEL is None:
         import numba
 

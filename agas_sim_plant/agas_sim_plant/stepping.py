@@ -1,25 +1,27 @@
 """The plant's stepping loop: RK4 steps of N drops with landing, in one call.
 
 :meth:`agas_sim_plant.plant.Plant._advance` hands its arrays to :func:`advance_drops`,
-which runs the whole stretch of steps of every drop in one kernel: compiled by numba
-for a study, interpreted on Python floats for one drop, where loading numba would cost
-more than it saves (:data:`COMPILED_FROM_DROPS`). The kernel is the arithmetic of
+which runs the whole stretch of steps of every drop in one kernel, compiled: ahead of
+time by ``scripts/setup.sh`` (:mod:`agas_common.aot`: no numba at run time), or, without
+that build, by numba at run time for a study and interpreted on Python floats for one
+drop (:data:`COMPILED_FROM_DROPS`). The kernel is the arithmetic of
 ``dynamics.rk4_step`` / ``dynamics.state_derivative``, ``wind.WindProfile._lookup``,
 ``atmosphere.air_density_kg_m3`` and the actuator response of ``plant.py`` written out
 per drop, operation for operation and in the same order, with only + - * / and sqrt
-(IEEE-754 exact in both modes: numba does not contract them into fused multiply-adds
+(IEEE-754 exact in every mode: numba does not contract them into fused multiply-adds
 without ``fastmath``, and CPython never does), and the sine and cosine of the heading
-from the C library (``math.sin`` / ``math.cos`` in both modes, the functions numpy's
+from the C library (``math.sin`` / ``math.cos`` in every mode, the functions numpy's
 ``np.sin`` / ``np.cos`` call for doubles on the machines this runs on), so its results
 are those of the numpy expressions to the bit (``tests/core/test_plant_stepping.py``
-checks both modes against numpy).
+checks every mode against numpy).
 
 Every drop is stepped on its own (the numpy form was element-wise per drop already),
 so a drop's result does not depend on the others, nor on how the drops are split over
-threads: compiled and called from the main thread, the drops are shared out over the
-cores (numba's ``prange`` on its workqueue threading layer); from any other thread (a
-Dask worker's task threads) a serial build of the same kernel runs, since that layer
-must not be entered by two threads at once.
+threads: built by numba at run time and called from the main thread, the drops are
+shared out over the cores (numba's ``prange`` on its workqueue threading layer); from any
+other thread (a Dask worker's task threads) a serial build of the same kernel runs, since
+that layer must not be entered by two threads at once. The ahead-of-time build is
+serial.
 """
 
 from __future__ import annotations
@@ -37,35 +39,61 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['COMPILED_FROM_DROPS', 'advance_drops', 'use_compiled']
+__all__ = ['COMPILED_FROM_DROPS', 'advance_drops', 'build_ahead_of_time', 'use_compiled']
 
 FloatArray = NDArray[np.float64]
 
 
 COMPILED_FROM_DROPS = 8
-"""Drops in one call from which the kernel runs compiled, if numba is not loaded yet.
+"""Without the ahead-of-time build: drops in one call from which numba compiles the kernel.
 
 Loading numba and its cached machine code costs about 0.9 s once per process; the
-interpreted kernel costs about 14 microseconds per drop-step (measured on the 2-core
+interpreted kernel costs about 6 microseconds per drop-step (measured on the 2-core
 development machine), and a drop flies three flights of about 3700 steps (plan,
-controlled, uncontrolled): the two break even near 6 drops, so 8 is judgment. One
-drop (``agas drop``, a plant node) runs interpreted, a study compiled; both give the
-same numbers to the bit (only + - * / and sqrt of IEEE-754 doubles).
+controlled, uncontrolled): the two break even near 13 drops, and one drop (``agas
+drop``, a plant node) should not load numba, so 8 is judgment. Every mode gives the same
+numbers to the bit.
 """
 
 
 def use_compiled(n_drops: int) -> bool:
-    """Whether a call stepping ``n_drops`` drops runs compiled (numba loaded, or many)."""
-    return 'numba' in sys.modules or n_drops >= COMPILED_FROM_DROPS
+    """Whether a call stepping ``n_drops`` drops runs compiled.
+
+    Always when the ahead-of-time build is there (:mod:`agas_common.aot`); otherwise once
+    numba is loaded, or from :data:`COMPILED_FROM_DROPS` drops.
+    """
+    return (_ahead_of_time() is not None or 'numba' in sys.modules
+            or n_drops >= COMPILED_FROM_DROPS)
+
+
+AOT_SIGNATURE = ('void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:], f8[:], f8[:], f8, b1, i8[:], '
+                 'f8[:], f8, f8[:], f8[:], f8[:], f8[:], f8, f8[:], f8[:], f8[:], f8, f8, f8, '
+                 'f8, f8, i8, i8, f8[:,:,:], i8, b1[:], f8[:], i8[:])')
+"""numba signature of the kernel's ahead-of-time build (the arguments of advance_drops)."""
+
+_AOT: list[Callable[..., None] | None] = []
+
+
+def _ahead_of_time() -> Callable[..., None] | None:
+    """Return the kernel's ahead-of-time build, or None (looked up once per process)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_advance_kernel))
+    return _AOT[0]
 
 
 def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
-    """Return the compiled kernel for the calling thread (numba imported on first use).
+    """Return the compiled kernel for the calling thread.
 
-    The main thread gets the parallel build (drops over the cores), every other thread
-    the serial one; both are the same source, compiled once and cached on disk.
+    The ahead-of-time build when there is one (serial, in any thread). Otherwise numba
+    at run time (imported on first use, machine code cached on disk): the main thread
+    gets the parallel build (drops over the cores), every other thread the serial one.
     """
     global _PARALLEL, _SERIAL, prange
+    ahead = _ahead_of_time()
+    if ahead is not None:
+        return ahead
     main = threading.current_thread() is threading.main_thread()
     kernel = _PARALLEL if main else _SERIAL
     if kernel is None:
@@ -82,6 +110,13 @@ def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wra
         else:
             kernel = _SERIAL = numba.njit(cache=True, nogil=True)(_serial_kernel())
     return kernel
+
+
+def build_ahead_of_time() -> str:
+    """Compile the kernel ahead of time (``scripts/setup.sh``); return the module's path."""
+    from agas_common import aot
+
+    return str(aot.build(_advance_kernel, AOT_SIGNATURE))
 
 
 def _serial_kernel() -> Callable[..., None]:

@@ -95,15 +95,32 @@ def _reference_flight(canopy, wind, pos, heading0, rate, commands, actuator, dt_
     raise AssertionError('reference drops did not land')
 
 
-@pytest.mark.parametrize('compiled', [True, False], ids=['compiled', 'interpreted'])
+MODES = ['ahead-of-time', 'numba', 'interpreted']
+
+
+def _use_mode(monkeypatch: pytest.MonkeyPatch, mode: str) -> None:
+    """Run the kernel ahead-of-time built, numba-compiled at run time, or interpreted."""
+    if mode == 'numba':
+        monkeypatch.setattr(stepping, '_AOT', [None])
+    monkeypatch.setattr(stepping, 'use_compiled', lambda n_drops: mode != 'interpreted')
+
+
+def test_the_ahead_of_time_build_of_the_kernel_is_there() -> None:
+    """setup.sh built the kernel of the current source (else studies start numba)."""
+    assert stepping._ahead_of_time() is not None, (
+        'no ahead-of-time build of the current stepping kernel: run scripts/setup.sh')
+
+
+@pytest.mark.parametrize('mode', MODES)
 @pytest.mark.parametrize('uniform', [True, False], ids=['uniform-grid', 'non-uniform-grid'])
-def test_compiled_plant_equals_numpy_equations(uniform: bool, compiled: bool,
+def test_compiled_plant_equals_numpy_equations(uniform: bool, mode: str,
                                                monkeypatch: pytest.MonkeyPatch) -> None:
     """Controlled drops with changing risers land exactly where the numpy stepper puts them.
 
-    Both ways of running the kernel: compiled (a study) and interpreted (one drop).
+    Every way of running the kernel: built ahead of time, compiled by numba at run time
+    (a study without that build) and interpreted (one drop without it).
     """
-    monkeypatch.setattr(stepping, 'use_compiled', lambda n_drops: compiled)
+    _use_mode(monkeypatch, mode)
     rng = np.random.default_rng(3)
     n = 6
     altitude = (np.arange(0.0, 1501.0, 50.0) if uniform
@@ -133,10 +150,10 @@ def test_compiled_plant_equals_numpy_equations(uniform: bool, compiled: bool,
 
 
 def test_interpreted_kernel_flies_the_compiled_tracks() -> None:
-    """One drop's track to the ground, held command or none, is the same in both modes.
+    """One drop's track to the ground, held command or none, is the same in every mode.
 
-    ``agas drop`` and a plant node run the kernel interpreted, a study compiled: the
-    traced positions, the touchdown and the steps must not depend on which.
+    The traced positions, the touchdown and the steps must not depend on how the kernel
+    runs (built ahead of time, by numba at run time, or interpreted).
     """
     rng = np.random.default_rng(8)
     n = 3
@@ -148,28 +165,33 @@ def test_interpreted_kernel_flies_the_compiled_tracks() -> None:
     rate = rng.normal(1.8, 1.0, n)
     command = np.array([[True, False, False, False], [False] * 4, [False, True, True, False]])
     tracks = {}
-    for compiled in (True, False):
+    for mode in MODES:
         plant = Plant(C9, wind, pos, heading0, rate, dt_s=0.05, ground_msl_m=150.0)
         with pytest.MonkeyPatch.context() as patch:
-            patch.setattr(stepping, 'use_compiled', lambda n_drops, mode=compiled: mode)
-            tracks[compiled] = (plant.fly_to_ground(command, chunk_steps=300), plant.state)
-    (compiled_track, compiled_state), (interpreted_track, interpreted_state) = (
-        tracks[True], tracks[False])
-    for a, b in zip(compiled_track, interpreted_track):
-        assert a.shape[0] > 600  # several chunks, landing inside the last
-        assert_array_equal(a, b)
-    assert_array_equal(compiled_state.landing_enu_m, interpreted_state.landing_enu_m)
-    assert_array_equal(compiled_state.landing_t_s, interpreted_state.landing_t_s)
-    assert_array_equal(compiled_state.response_body, interpreted_state.response_body)
+            _use_mode(patch, mode)
+            tracks[mode] = (plant.fly_to_ground(command, chunk_steps=300), plant.state)
+    interpreted_track, interpreted_state = tracks['interpreted']
+    for mode in MODES[:2]:
+        compiled_track, compiled_state = tracks[mode]
+        for a, b in zip(compiled_track, interpreted_track):
+            assert a.shape[0] > 600  # several chunks, landing inside the last
+            assert_array_equal(a, b)
+        assert_array_equal(compiled_state.landing_enu_m, interpreted_state.landing_enu_m)
+        assert_array_equal(compiled_state.landing_t_s, interpreted_state.landing_t_s)
+        assert_array_equal(compiled_state.response_body, interpreted_state.response_body)
 
 
-def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread() -> None:
+@pytest.mark.parametrize('mode', MODES[:2])
+def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread(
+        mode: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """A study's drops land on the same bits in the main thread and in any other.
 
-    The main thread runs the kernel's parallel build (drops over the cores), other threads
-    (a Dask worker's tasks) its serial build: neither the thread nor how the drops are
-    shared out may change a number, and two threads may step plants at once.
+    Compiled by numba at run time, the main thread runs the kernel's parallel build (drops
+    over the cores), other threads (a Dask worker's tasks) its serial build: neither the
+    thread nor how the drops are shared out may change a number, and two threads may step
+    plants at once (the ahead-of-time build too).
     """
+    _use_mode(monkeypatch, mode)
     rng = np.random.default_rng(21)
     n = 40
     wind = random_profiles(rng, n, np.arange(0.0, 1501.0, 50.0))
@@ -194,4 +216,5 @@ def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread() -> None:
         assert_array_equal(landing_enu_m, main[0])
         assert_array_equal(landing_t_s, main[1])
     assert np.isfinite(main[1]).all()
-    assert stepping._PARALLEL is not None and stepping._SERIAL is not None  # both builds ran
+    if mode == 'numba':  # both of numba's builds ran
+        assert stepping._PARALLEL is not None and stepping._SERIAL is not None

@@ -4,6 +4,7 @@ import math
 from typing import Any
 
 from agas_common.units import FT_TO_M
+from agas_sensors import gps
 from agas_sensors.gps import (
     COMPILED_FILTER_MIN_SERIES,
     gps_error_sequence_enu_m,
@@ -208,10 +209,18 @@ def test_batch_of_different_lengths_equals_each_drop_alone():
         assert np.isnan(batch[row, count:]).all()
 
 
-@pytest.mark.parametrize('drops', [6, 30])  # numpy rows, and compiled (>= 64 series)
+@pytest.mark.parametrize('mode', ['ahead-of-time', 'numba', 'numpy'])
 @pytest.mark.parametrize('order', ['sa_on', 'first', 'third'])
-def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str, drops: int) -> None:
-    """The models' numpy filter is scipy's lfilter to the last bit (scipy the reference)."""
+def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str, mode: str,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The models' filter is scipy's lfilter to the last bit (scipy the reference).
+
+    Every way it runs: built ahead of time, compiled by numba at run time (>= 64 series
+    without that build), and numpy rows (a few series without it).
+    """
+    if mode != 'ahead-of-time':
+        monkeypatch.setattr(gps, '_AOT', [None])
+    drops = 6 if mode == 'numpy' else 30
     rng = np.random.default_rng(3)
     if order == 'sa_on':
         model = sa_on_filter()
@@ -274,3 +283,9 @@ def test_batch_length_mismatch_raises():
     """One sa_on flag per generator."""
     with pytest.raises(ValueError, match='sa_on'):
         gps_error_sequences_enu_m([np.random.default_rng(0)], 10, np.array([True, False]))
+
+
+def test_the_ahead_of_time_build_of_the_filter_is_there() -> None:
+    """setup.sh built the filter loop of the current source (else studies start numba)."""
+    assert gps._ahead_of_time() is not None, (
+        'no ahead-of-time build of the current GPS filter loop: run scripts/setup.sh')

@@ -1,0 +1,84 @@
+"""Ahead-of-time compiled kernels: numba's ``pycc`` builds, loaded without numba.
+
+A few hot loops (the plant's stepping kernel, the GPS error filter) are plain Python
+functions that numba compiles. Compiled at run time (``numba.njit``), every process pays
+for importing numba and setting up its compiler, about 0.7-1.0 s on the 2-core development
+machine, more than a 600-drop study takes. ``scripts/setup.sh`` therefore compiles them
+once ahead of time with ``numba.pycc`` into extension modules beside their source, which
+load in milliseconds and need neither numba nor a compiler at run time. The same Python
+source is compiled by the same LLVM pipeline, without ``fastmath``, so the results are the
+run-time build's to the bit (the packages' tests check them against their numpy
+references).
+
+The module of a kernel is named after a digest of the kernel's source text, so an edited
+kernel never runs a stale build: its module is then missing and the caller falls back to
+numba at run time (or to interpreting the same source) until ``setup.sh`` builds it again.
+``numba.pycc`` is marked for deprecation (pending) by numba; numba is pinned, and without
+the module everything still runs, only slower to start.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import inspect
+from pathlib import Path
+from typing import Any, Callable
+
+__all__ = ['build', 'load', 'module_name']
+
+
+def module_name(kernel: Callable[..., Any]) -> str:
+    """Return the extension module name of ``kernel``'s build: ``_aot_<name>_<digest>``."""
+    digest = hashlib.sha256(inspect.getsource(kernel).encode()).hexdigest()[:16]
+    return f'_aot_{kernel.__name__.lstrip("_")}_{digest}'
+
+
+def load(kernel: Callable[..., Any]) -> Callable[..., Any] | None:
+    """Return the ahead-of-time build of ``kernel`` (its package's module), or None.
+
+    None when the module of the current source is not built (a fresh clone before
+    ``setup.sh``, or an edited kernel).
+    """
+    package = kernel.__module__.rpartition('.')[0]
+    try:
+        module = importlib.import_module(f'{package}.{module_name(kernel)}')
+    except ImportError:
+        return None
+    compiled: Callable[..., Any] = module.kernel
+    return compiled
+
+
+def build(kernel: Callable[..., Any], signature: str) -> Path:
+    """Compile ``kernel`` with ``numba.pycc`` into its package directory (``setup.sh``).
+
+    Earlier builds of the same kernel (other digests) are removed.
+
+    Args:
+        kernel: A module-level function numba can compile (``prange`` bound to ``range``).
+        signature: numba signature of its one export, e.g. ``'void(f8[:], i8)'``.
+
+    Returns:
+        The built extension module's path.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')  # numba.pycc's pending-deprecation notice
+        from numba.pycc import CC
+
+    directory = Path(inspect.getfile(kernel)).resolve().parent
+    name = module_name(kernel)
+    stem = name.rsplit('_', 1)[0]
+    for old in directory.glob(f'{stem}_*.so'):
+        if not old.name.startswith(f'{name}.'):
+            old.unlink()
+    cc = CC(name)
+    cc.output_dir = str(directory)
+    cc.verbose = False
+    cc.export('kernel', signature)(kernel)
+    cc.compile()
+    built = sorted(directory.glob(f'{name}.*.so')) or sorted(directory.glob(f'{name}*.so'))
+    if not built:
+        raise RuntimeError(f'numba.pycc wrote no module {name} in {directory}')
+    return built[0]
