@@ -3,11 +3,12 @@
 The sensor models map standard normal draws to uniform variates (the compass's dynamic
 noise, the GPS's quantization) with ``Phi(x) = erfc(-x / sqrt 2) / 2``. Importing
 ``scipy.special`` for its ``ndtr`` costs about a quarter of a second, more than a whole
-drop's arithmetic. Here ``erfc`` is the C library's: through ``math.erfc`` per element
-(about 0.15 microseconds each) in a process without numba, and through a numba ufunc
-calling the same function once numba is loaded (a study), so the numbers do not depend
-on which. ``tests/core/test_sensors_distributions.py`` checks both paths against each
-other and against ``scipy.special.ndtr``.
+drop's arithmetic. Here ``erfc`` is the C library's: through a loop over the elements
+built ahead of time (:mod:`agas_common.aot`, ``scripts/setup.sh``), or without that build
+through ``math.erfc`` per element (about 0.15 microseconds each) in a process without
+numba and a numba ufunc calling the same function once numba is loaded, so the numbers
+do not depend on which. ``tests/core/test_sensors_distributions.py`` checks the paths
+against each other and against ``scipy.special.ndtr``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,34 @@ def _erfc(value: float) -> float:
     return math.erfc(value)
 
 
+def _erfc_loop(x, out):  # pragma: no cover - compiled
+    """Write the C library's ``erfc`` of every element of ``x`` to ``out`` (both 1-D)."""
+    for i in range(x.size):
+        out[i] = math.erfc(x[i])
+
+
+ERFC_AOT_SIGNATURE = 'void(f8[:], f8[:])'
+"""numba signature of the erfc loop's ahead-of-time build."""
+
+_AOT: list[Callable[..., None] | None] = []
+
+
+def _ahead_of_time() -> Callable[..., None] | None:
+    """Return the erfc loop's ahead-of-time build, or None (looked up once per process)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_erfc_loop))
+    return _AOT[0]
+
+
+def build_ahead_of_time() -> str:
+    """Compile the erfc loop ahead of time (``scripts/setup.sh``); return its path."""
+    from agas_common import aot
+
+    return str(aot.build(_erfc_loop, ERFC_AOT_SIGNATURE))
+
+
 def _compiled_erfc() -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
     """Return ``erfc`` as a numba ufunc (machine code cached)."""
     global _COMPILED_ERFC
@@ -46,16 +75,23 @@ def standard_normal_cdf(x: ArrayLike, compiled: bool | None = None) -> NDArray[n
 
     Args:
         x: Values (any shape).
-        compiled: Use the numba ufunc (True) or ``math.erfc`` per element (False);
-            None: the ufunc once numba is loaded.
+        compiled: Use compiled code (True: the ahead-of-time loop, or without it the
+            numba ufunc) or ``math.erfc`` per element (False); None: the ahead-of-time
+            loop if it is built, else the ufunc once numba is loaded.
 
     Returns:
         ``Phi(x)`` in [0, 1], of the shape of ``x``.
     """
     scaled = np.asarray(x, dtype=np.float64) * _MINUS_SQRT_HALF
+    ahead = _ahead_of_time()
     if compiled is None:
-        compiled = 'numba' in sys.modules
-    if compiled:
+        compiled = ahead is not None or 'numba' in sys.modules
+    if compiled and ahead is not None:
+        flat = np.ascontiguousarray(scaled).reshape(-1)
+        out = np.empty_like(flat)
+        ahead(flat, out)
+        values = out.reshape(scaled.shape)
+    elif compiled:
         values = np.asarray(_compiled_erfc()(scaled), dtype=np.float64)
     else:
         erfc = math.erfc

@@ -1,5 +1,6 @@
 """The sensor models' normal distribution function agrees with scipy's ndtr."""
 
+from agas_sensors import distributions
 from agas_sensors.distributions import standard_normal_cdf
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
@@ -7,7 +8,14 @@ import pytest
 import scipy.special
 
 
-@pytest.mark.parametrize('compiled', [False, True], ids=['math.erfc', 'numba'])
+@pytest.fixture(params=['math.erfc', 'numba', 'ahead-of-time'])
+def compiled(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> bool:
+    """Each way of evaluating erfc: per element, numba's ufunc, the ahead-of-time loop."""
+    if request.param != 'ahead-of-time':
+        monkeypatch.setattr(distributions, '_AOT', [None])
+    return bool(request.param != 'math.erfc')
+
+
 def test_standard_normal_cdf_is_scipys_ndtr(compiled: bool) -> None:
     """Over the range the models draw from (|x| <= 10), tails included, shapes kept.
 
@@ -25,8 +33,14 @@ def test_standard_normal_cdf_is_scipys_ndtr(compiled: bool) -> None:
     assert standard_normal_cdf(np.empty((0, 3)), compiled=compiled).shape == (0, 3)
 
 
-def test_compiled_and_interpreted_paths_give_the_same_bits() -> None:
-    """A study (numba loaded) and one drop (no numba) draw the same sensor noise."""
+def test_compiled_and_interpreted_paths_give_the_same_bits(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every path draws the same sensor noise: built ahead of time, numba, math.erfc."""
     x = np.random.default_rng(9).standard_normal((300, 190, 3)) * 2.0
-    assert_array_equal(standard_normal_cdf(x, compiled=True),
-                       standard_normal_cdf(x, compiled=False))
+    assert distributions._ahead_of_time() is not None, (
+        'no ahead-of-time build of the current erfc loop: run scripts/setup.sh')
+    ahead = standard_normal_cdf(x, compiled=True)
+    per_element = standard_normal_cdf(x, compiled=False)
+    monkeypatch.setattr(distributions, '_AOT', [None])
+    assert_array_equal(ahead, per_element)
+    assert_array_equal(standard_normal_cdf(x, compiled=True), per_element)
