@@ -14,13 +14,17 @@ from typing import Any, Callable
 def main() -> int:
     """Build every kernel whose current source has no module yet."""
     from agas_common import aot
-    from agas_sensors import distributions, gps
+    from agas_sensors import distributions, geodesy, gps
     from agas_sim_plant import stepping
 
     kernels: list[tuple[str, Callable[..., Any], Callable[[], str]]] = [
         ('plant stepping kernel', stepping._advance_kernel, stepping.build_ahead_of_time),
         ('GPS filter loop', gps._filter_kernel, gps.build_ahead_of_time),
-        ('erfc loop', distributions._erfc_loop, distributions.build_ahead_of_time)]
+        ('erfc loop', distributions._erfc_loop, distributions.build_ahead_of_time),
+        ('ENU to geodetic loop', geodesy._local_to_geodetic_kernel,
+         lambda: geodesy.build_ahead_of_time()[0]),
+        ('geodetic to ENU loop', geodesy._geodetic_to_local_kernel,
+         lambda: geodesy.build_ahead_of_time()[1])]
     failed = False
     for label, kernel, build in kernels:
         if aot.load(kernel) is not None:

@@ -23,7 +23,9 @@ ellipsoidal height).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -234,6 +236,143 @@ times the double's 2.2e-16 is 1.4e-9 m, and a few roundings add up: residuals of
 are common), which a point may never get below (judgment)."""
 
 
+LOCAL_TO_GEODETIC_ROUNDS = 8
+"""Most rounds :func:`local_to_geodetic` iterates a point (three reach 1e-9 m at 50 km)."""
+
+_CONSTANT_NAMES = ('a', 'b', 'e', 'e2', 'two_e', 'a_over_b', 'a2', 'b2', 'b_over_a_2', 'lim',
+                   'x0', 'y0', 'z0', 'cos_lat0', 'sin_lat0', 'cos_lon0', 'sin_lon0', 'h0')
+
+
+@functools.lru_cache(maxsize=32)
+def _origin_constants(origin: GeoOrigin) -> NDArray[np.float64]:
+    """Return the kernels' constants (``_CONSTANT_NAMES``), each as pymap3d computes it."""
+    lat0, lon0 = np.radians(origin.latitude_deg), np.radians(origin.longitude_deg)
+    x0, y0, z0 = pymap3d.geodetic2ecef(origin.latitude_deg, origin.longitude_deg,
+                                       origin.ellipsoid_height_m, deg=True)
+    values = (_A_M, _B_M, _E_M, _E_M**2, 2 * _E_M, _A_M / _B_M, _A_M**2, _B_M**2,
+              (_B_M / _A_M) ** 2, _LIM_PI2, x0, y0, z0, np.cos(lat0), np.sin(lat0),
+              np.cos(lon0), np.sin(lon0), float(origin.ellipsoid_height_m))
+    constants = np.array([float(v) for v in values])
+    constants.setflags(write=False)
+    return constants
+
+
+def _local_to_geodetic_kernel(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+        east, north, height, constants, tolerance_m, rounds, latitude_deg, longitude_deg,
+        ellipsoid_height_m):
+    """:func:`local_to_geodetic` point by point, pymap3d's arithmetic written out.
+
+    Per round: ``enu2ecef`` (``enu2uvw`` plus the origin), then ``ecef2geodetic`` (You
+    2000) with the special cases pymap3d masks, the same operations in the same order.
+    """
+    a, b, e, e2, two_e, a_over_b = (constants[0], constants[1], constants[2], constants[3],
+                                    constants[4], constants[5])
+    a2, b2, lim = constants[6], constants[7], constants[9]
+    x0, y0, z0 = constants[10], constants[11], constants[12]
+    cos_lat0, sin_lat0, cos_lon0, sin_lon0 = (constants[13], constants[14], constants[15],
+                                              constants[16])
+    half_pi = math.pi / 2
+    for i in range(east.size):
+        east_m = east[i]
+        north_m = north[i]
+        up_m = height[i]
+        wanted_m = up_m + constants[17]
+        for _ in range(rounds):
+            t = cos_lat0 * up_m - sin_lat0 * north_m
+            w = sin_lat0 * up_m + cos_lat0 * north_m
+            u = cos_lon0 * t - sin_lon0 * east_m
+            v = sin_lon0 * t + cos_lon0 * east_m
+            x = x0 + u
+            y = y0 + v
+            z = z0 + w
+            r = math.sqrt(x * x + y * y + z * z)
+            q = r * r - e2
+            big_u = math.sqrt(0.5 * q + 0.5 * math.hypot(q, two_e * z))
+            hxy = math.hypot(x, y)
+            if abs(big_u) <= 1e-8 or abs(hxy) <= 1e-8:  # isclose(., 0): pymap3d's masks
+                if abs(z) <= 1e-8:
+                    beta = 0.0
+                elif z > 0:
+                    beta = half_pi
+                else:
+                    beta = -half_pi
+            else:
+                hue = math.hypot(big_u, e)
+                beta = math.atan(hue / big_u * z / hxy)
+                beta = beta + (((b * big_u - a * hue + e2) * math.sin(beta))
+                               / (a * hue * 1 / math.cos(beta) - e2 * math.cos(beta)))
+            lat = math.atan(a_over_b * math.tan(beta))
+            if beta >= lim:
+                lat = half_pi
+            if beta <= -lim:
+                lat = -half_pi
+            cos_beta = math.cos(beta)
+            if beta >= lim:
+                cos_beta = 0.0
+            if beta <= -lim:
+                cos_beta = 0.0
+            alt = math.hypot(z - b * math.sin(beta), hxy - a * cos_beta)
+            if x * x / a2 + y * y / a2 + z * z / b2 < 1:
+                alt = -alt
+            latitude_deg[i] = math.degrees(lat)
+            longitude_deg[i] = math.degrees(math.atan2(y, x))
+            ellipsoid_height_m[i] = alt
+            residual_m = wanted_m - alt
+            if not abs(residual_m) > tolerance_m:  # NaN: done
+                break
+            up_m = up_m + residual_m
+
+
+def _geodetic_to_local_kernel(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+        latitude_deg, longitude_deg, ellipsoid_height_m, constants, local_m):
+    """:func:`geodetic_to_local_m` point by point: pymap3d's ``geodetic2enu`` written out."""
+    a, b, a2, b_over_a_2 = constants[0], constants[1], constants[6], constants[8]
+    x0, y0, z0 = constants[10], constants[11], constants[12]
+    cos_lat0, sin_lat0, cos_lon0, sin_lon0 = (constants[13], constants[14], constants[15],
+                                              constants[16])
+    for i in range(latitude_deg.size):
+        lat = math.radians(latitude_deg[i])
+        lon = math.radians(longitude_deg[i])
+        alt = ellipsoid_height_m[i]
+        n = a2 / math.hypot(a * math.cos(lat), b * math.sin(lat))
+        x = (n + alt) * math.cos(lat) * math.cos(lon)
+        y = (n + alt) * math.cos(lat) * math.sin(lon)
+        z = (n * b_over_a_2 + alt) * math.sin(lat)
+        u = x - x0
+        v = y - y0
+        w = z - z0
+        t = cos_lon0 * u + sin_lon0 * v
+        local_m[i, 0] = -sin_lon0 * u + cos_lon0 * v
+        local_m[i, 1] = -sin_lat0 * t + cos_lat0 * w
+        local_m[i, 2] = alt - constants[17]
+
+
+LOCAL_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8, i8, f8[:], f8[:], f8[:])'
+"""numba signature of the ahead-of-time build of ``_local_to_geodetic_kernel``."""
+
+GEODETIC_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8[:,:])'
+"""numba signature of the ahead-of-time build of ``_geodetic_to_local_kernel``."""
+
+_AOT: dict[str, Callable[..., None] | None] = {}
+
+
+def _ahead_of_time(kernel: Callable[..., None]) -> Callable[..., None] | None:
+    """Return a kernel's ahead-of-time build, or None (looked up once per process)."""
+    if kernel.__name__ not in _AOT:
+        from agas_common import aot
+
+        _AOT[kernel.__name__] = aot.load(kernel)
+    return _AOT[kernel.__name__]
+
+
+def build_ahead_of_time() -> list[str]:
+    """Compile both kernels ahead of time (``scripts/setup.sh``); return their paths."""
+    from agas_common import aot
+
+    return [str(aot.build(_local_to_geodetic_kernel, LOCAL_AOT_SIGNATURE)),
+            str(aot.build(_geodetic_to_local_kernel, GEODETIC_AOT_SIGNATURE))]
+
+
 def geodetic_to_local_m(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
                         ellipsoid_height_m: ArrayLike, origin_latitude_deg: float,
                         origin_longitude_deg: float, origin_ellipsoid_height_m: float
@@ -259,6 +398,16 @@ def geodetic_to_local_m(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
     Raises:
         ValueError: if the origin is invalid.
     """
+    kernel = _ahead_of_time(_geodetic_to_local_kernel)
+    if kernel is not None:
+        origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
+        lat, lon, alt = np.broadcast_arrays(np.asarray(latitude_deg, dtype=np.float64),
+                                            np.asarray(longitude_deg, dtype=np.float64),
+                                            np.asarray(ellipsoid_height_m, dtype=np.float64))
+        flat = np.empty((lat.size, 3))
+        kernel(np.ascontiguousarray(lat).reshape(-1), np.ascontiguousarray(lon).reshape(-1),
+               np.ascontiguousarray(alt).reshape(-1), _origin_constants(origin), flat)
+        return flat.reshape(lat.shape + (3,))
     local = geodetic_to_enu(latitude_deg, longitude_deg, ellipsoid_height_m,
                             origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
     height = np.asarray(ellipsoid_height_m, dtype=np.float64) - float(origin_ellipsoid_height_m)
@@ -297,10 +446,17 @@ def local_to_geodetic(pos_local_m: ArrayLike, origin_latitude_deg: float,
         raise ValueError(f'pos_local_m must have shape (..., 3), got {pos.shape}')
     shape = pos.shape[:-1]
     enu = pos.reshape(-1, 3).copy()
-    wanted_height_m = enu[:, 2] + float(origin_ellipsoid_height_m)
     lat, lon, alt = (np.full(enu.shape[0], np.nan) for _ in range(3))
+    kernel = _ahead_of_time(_local_to_geodetic_kernel)
+    if kernel is not None:
+        origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
+        kernel(np.ascontiguousarray(enu[:, 0]), np.ascontiguousarray(enu[:, 1]),
+               np.ascontiguousarray(enu[:, 2]), _origin_constants(origin),
+               LOCAL_TO_GEODETIC_TOLERANCE_M, LOCAL_TO_GEODETIC_ROUNDS, lat, lon, alt)
+        return lat.reshape(shape), lon.reshape(shape), alt.reshape(shape)
+    wanted_height_m = enu[:, 2] + float(origin_ellipsoid_height_m)
     todo = np.arange(enu.shape[0])
-    for _ in range(8):
+    for _ in range(LOCAL_TO_GEODETIC_ROUNDS):
         lat[todo], lon[todo], alt[todo] = enu_to_geodetic(
             enu[todo], origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
         residual_m = wanted_height_m[todo] - alt[todo]

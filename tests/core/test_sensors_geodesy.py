@@ -135,3 +135,33 @@ def test_enu_to_geodetic_is_pymap3ds_to_the_bit(origin: tuple[float, float, floa
     x, y, z = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 2.0]), np.array([6.4e6, 0.0, 7e6])
     for ours, theirs in zip(ecef_to_geodetic_deg(x, y, z), pymap3d.ecef2geodetic(x, y, z)):
         assert_array_equal(ours, theirs)
+
+
+def test_compiled_round_trip_is_the_numpy_one_to_the_bit(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """The kernels built ahead of time give the numpy path's bits, NaN and the origin too.
+
+    The GPS emulator converts every fix with ``local_to_geodetic`` and the guidance back
+    with ``geodetic_to_local_m``; a node and a study must get the same numbers whichever
+    path their process has.
+    """
+    from agas_sensors import geodesy
+
+    assert geodesy._ahead_of_time(geodesy._local_to_geodetic_kernel) is not None, (
+        'no ahead-of-time build of the current geodesy loops: run scripts/setup.sh')
+    assert geodesy._ahead_of_time(geodesy._geodetic_to_local_kernel) is not None
+    rng = np.random.default_rng(11)
+    for origin in (GeoOrigin(), GeoOrigin(-45.0, 170.0, 10.0), GeoOrigin(89.99, 10.0, 0.0)):
+        pos = np.column_stack([rng.uniform(-5e4, 5e4, 20000), rng.uniform(-5e4, 5e4, 20000),
+                               rng.uniform(-500.0, 2e4, 20000)])
+        pos[:3] = np.nan
+        pos[3] = 0.0
+        compiled = origin.local_to_geodetic(pos)
+        back = origin.geodetic_to_local_m(*compiled)
+        with monkeypatch.context() as patch:
+            patch.setattr(geodesy, '_AOT', {'_local_to_geodetic_kernel': None,
+                                            '_geodetic_to_local_kernel': None})
+            for ours, numpy_path in zip(compiled, origin.local_to_geodetic(pos)):
+                assert_array_equal(ours, numpy_path)
+            assert_array_equal(back, origin.geodetic_to_local_m(*compiled))
+        assert_allclose(back[4:], pos[4:], atol=1e-6)
