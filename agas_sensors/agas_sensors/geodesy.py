@@ -29,7 +29,6 @@ from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-import pymap3d
 
 MIN_ORIGIN_HEIGHT_M = -500.0
 """Lowest accepted origin ellipsoidal height, metres (Dead Sea shore is ~ -430 m MSL)."""
@@ -109,9 +108,15 @@ class GeoOrigin:
                                  self.ellipsoid_height_m)
 
 
-_WGS84 = pymap3d.Ellipsoid.from_name('wgs84')
-_A_M = _WGS84.semimajor_axis
-_B_M = _WGS84.semiminor_axis
+WGS84_SEMIMAJOR_AXIS_M = 6378137.0
+"""WGS84 equatorial radius a, m (pymap3d's ``Ellipsoid.from_name('wgs84')``, tested)."""
+
+WGS84_SEMIMINOR_AXIS_M = 6356752.31424518
+"""WGS84 polar radius b, m, as pymap3d has it (pymap3d is imported only where it is used:
+a study's or node's conversions run in the compiled loops below)."""
+
+_A_M = WGS84_SEMIMAJOR_AXIS_M
+_B_M = WGS84_SEMIMINOR_AXIS_M
 _E_M = np.sqrt(_A_M**2 - _B_M**2)  # as ecef2geodetic computes it (a numpy scalar)
 _LIM_PI2 = math.pi / 2 - np.finfo(np.float64).eps
 
@@ -141,6 +146,8 @@ def ecef_to_geodetic_deg(x_m: NDArray[np.float64], y_m: NDArray[np.float64],
     u = np.sqrt(0.5 * (r**2 - e**2) + 0.5 * np.hypot(r**2 - e**2, 2 * e * z))
     hxy = np.hypot(x, y)
     if (np.abs(u) <= 1e-8).any() or (np.abs(hxy) <= 1e-8).any():  # isclose(., 0)
+        import pymap3d
+
         lat, lon, alt = pymap3d.ecef2geodetic(x, y, z, deg=True)
         return (np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64),
                 np.asarray(alt, dtype=np.float64))
@@ -186,6 +193,8 @@ def enu_to_geodetic(pos_enu_m: ArrayLike, origin_latitude_deg: float,
     if pos.ndim == 0 or pos.shape[-1] != 3:
         raise ValueError(f'pos_enu_m must have shape (..., 3), got {pos.shape}')
     flat = pos.reshape(-1, 3)
+    import pymap3d
+
     # pymap3d.enu2geodetic: enu2ecef, then ecef2geodetic.
     x, y, z = pymap3d.enu2ecef(flat[:, 0], flat[:, 1], flat[:, 2], origin.latitude_deg,
                                origin.longitude_deg, origin.ellipsoid_height_m, deg=True)
@@ -220,6 +229,8 @@ def geodetic_to_enu(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
     lat, lon, alt = np.broadcast_arrays(np.asarray(latitude_deg, dtype=np.float64),
                                         np.asarray(longitude_deg, dtype=np.float64),
                                         np.asarray(ellipsoid_height_m, dtype=np.float64))
+    import pymap3d
+
     east_m, north_m, up_m = pymap3d.geodetic2enu(lat, lon, alt, origin.latitude_deg,
                                                  origin.longitude_deg,
                                                  origin.ellipsoid_height_m, deg=True)
@@ -243,12 +254,22 @@ _CONSTANT_NAMES = ('a', 'b', 'e', 'e2', 'two_e', 'a_over_b', 'a2', 'b2', 'b_over
                    'x0', 'y0', 'z0', 'cos_lat0', 'sin_lat0', 'cos_lon0', 'sin_lon0', 'h0')
 
 
+def _geodetic_to_ecef_m(lat_rad: np.float64, lon_rad: np.float64, alt_m: float
+                        ) -> tuple[np.float64, np.float64, np.float64]:
+    """``pymap3d.geodetic2ecef`` of one point, in radians (numpy scalars: pymap3d's ops)."""
+    a, b = _A_M, _B_M
+    n = a**2 / np.hypot(a * np.cos(lat_rad), b * np.sin(lat_rad))
+    x = (n + alt_m) * np.cos(lat_rad) * np.cos(lon_rad)
+    y = (n + alt_m) * np.cos(lat_rad) * np.sin(lon_rad)
+    z = (n * (b / a) ** 2 + alt_m) * np.sin(lat_rad)
+    return x, y, z
+
+
 @functools.lru_cache(maxsize=32)
 def _origin_constants(origin: GeoOrigin) -> NDArray[np.float64]:
     """Return the kernels' constants (``_CONSTANT_NAMES``), each as pymap3d computes it."""
     lat0, lon0 = np.radians(origin.latitude_deg), np.radians(origin.longitude_deg)
-    x0, y0, z0 = pymap3d.geodetic2ecef(origin.latitude_deg, origin.longitude_deg,
-                                       origin.ellipsoid_height_m, deg=True)
+    x0, y0, z0 = _geodetic_to_ecef_m(lat0, lon0, origin.ellipsoid_height_m)
     values = (_A_M, _B_M, _E_M, _E_M**2, 2 * _E_M, _A_M / _B_M, _A_M**2, _B_M**2,
               (_B_M / _A_M) ** 2, _LIM_PI2, x0, y0, z0, np.cos(lat0), np.sin(lat0),
               np.cos(lon0), np.sin(lon0), float(origin.ellipsoid_height_m))

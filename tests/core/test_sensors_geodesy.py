@@ -165,3 +165,17 @@ def test_compiled_round_trip_is_the_numpy_one_to_the_bit(monkeypatch: pytest.Mon
                 assert_array_equal(ours, numpy_path)
             assert_array_equal(back, origin.geodetic_to_local_m(*compiled))
         assert_allclose(back[4:], pos[4:], atol=1e-6)
+
+
+def test_ellipsoid_and_origin_terms_are_pymap3ds() -> None:
+    """Our WGS84 radii and the origin's earth-centred position are pymap3d's, bit for bit."""
+    from agas_sensors import geodesy
+
+    wgs84 = pymap3d.Ellipsoid.from_name('wgs84')
+    assert geodesy.WGS84_SEMIMAJOR_AXIS_M == wgs84.semimajor_axis
+    assert geodesy.WGS84_SEMIMINOR_AXIS_M == wgs84.semiminor_axis
+    for origin in (GeoOrigin(), GeoOrigin(-45.0, 170.0, 10.0), GeoOrigin(89.99, -10.0, -300.0)):
+        constants = geodesy._origin_constants(origin)
+        expected = pymap3d.geodetic2ecef(origin.latitude_deg, origin.longitude_deg,
+                                         origin.ellipsoid_height_m, deg=True)
+        assert tuple(constants[10:13]) == tuple(float(v) for v in expected)
