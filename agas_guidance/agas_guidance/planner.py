@@ -243,6 +243,12 @@ class Plan:
         last = self._last_position
         if last is not None and last[0] == key:
             return last[1].copy()
+        kernel = _position_ahead_of_time()
+        if kernel is not None:
+            position = np.empty((self.n_drops, 2))
+            kernel(self.altitude_m, self.east_m, self.north_m, query, position)
+            object.__setattr__(self, '_last_position', (key, position.copy()))
+            return position
         above = self._count_above(query)
         lower = np.maximum(above, 1)[:, None]
         upper = lower - 1
@@ -444,6 +450,53 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
         carp_en_m=np.array([[scalars['carp_east_m'], scalars['carp_north_m']]]),
         target_en_m=np.array([[scalars['target_east_m'], scalars['target_north_m']]]),
     )
+
+
+def _position_kernel(altitude, east, north, query, position):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
+    """:meth:`Plan.position_at_altitude_en_m` row by row (``query`` clamped already).
+
+    The points strictly above the query are a prefix of the (non-increasing) row, found
+    by bisection; then the numpy path's interpolation, the same operations in order.
+    """
+    n_drops, n_points = altitude.shape
+    for i in range(n_drops):
+        q = query[i]
+        lo = 0
+        hi = n_points
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if altitude[i, mid] > q:
+                lo = mid + 1
+            else:
+                hi = mid
+        lower = lo if lo > 1 else 1
+        upper = lower - 1
+        alt_lo = altitude[i, lower]
+        fraction = (q - alt_lo) / (altitude[i, upper] - alt_lo)
+        position[i, 0] = east[i, lower] * (1.0 - fraction) + east[i, upper] * fraction
+        position[i, 1] = north[i, lower] * (1.0 - fraction) + north[i, upper] * fraction
+
+
+POSITION_AOT_SIGNATURE = 'void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:,:])'
+"""numba signature of the ahead-of-time build of ``_position_kernel``."""
+
+_AOT: list[Any] = []
+
+
+def _position_ahead_of_time() -> Any:
+    """Return the position look-up built ahead of time, or None (looked up once)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_position_kernel))
+    return _AOT[0]
+
+
+def build_ahead_of_time() -> str:
+    """Compile the position look-up ahead of time (``scripts/setup.sh``); return its path."""
+    from agas_common import aot
+
+    return str(aot.build(_position_kernel, POSITION_AOT_SIGNATURE))
 
 
 def resample_trajectory(

@@ -308,3 +308,29 @@ def test_make_plans_rows_equal_make_plan() -> None:
         for name in ('altitude_m', 't_s', 'east_m', 'north_m', 'release_altitude_m',
                      'carp_en_m', 'target_en_m'):
             assert_array_equal(getattr(row, name), getattr(single, name))
+
+
+def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The look-up built ahead of time gives the numpy path's bits for a batch of plans.
+
+    Queries at the plan points, between them, above the release, at and below the ground,
+    and NaN (treated as the ground), on plans of different lengths (padded rows).
+    """
+    from agas_guidance import planner
+    from agas_guidance.batch import plan_scenarios
+    from agas_guidance.scenario import draw_scenario, drop_seeds
+
+    assert planner._position_ahead_of_time() is not None, (
+        'no ahead-of-time build of the current plan look-up: run scripts/setup.sh')
+    plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(3, 40)])
+    rng = np.random.default_rng(4)
+    release = plan.release_altitude_m
+    queries = [release, release + 50.0, np.zeros(40), np.full(40, -3.0), np.full(40, np.nan),
+               np.round(rng.uniform(0.0, 1.0, 40) * release), rng.uniform(0.0, 1.0, 40) * release]
+    for query in queries:
+        compiled = plan.position_at_altitude_en_m(query)
+        object.__setattr__(plan, '_last_position', None)
+        with monkeypatch.context() as patch:
+            patch.setattr(planner, '_AOT', [None])
+            assert_array_equal(compiled, plan.position_at_altitude_en_m(query))
+        object.__setattr__(plan, '_last_position', None)
