@@ -49,7 +49,7 @@ def load(kernel: Callable[..., Any]) -> Callable[..., Any] | None:
     return compiled
 
 
-def build(kernel: Callable[..., Any], signature: str) -> Path:
+def build(kernel: Callable[..., Any], signature: str, release_gil: bool = False) -> Path:
     """Compile ``kernel`` with ``numba.pycc`` into its package directory (``setup.sh``).
 
     Earlier builds of the same kernel (other digests) are removed.
@@ -57,6 +57,9 @@ def build(kernel: Callable[..., Any], signature: str) -> Path:
     Args:
         kernel: A module-level function numba can compile (``prange`` bound to ``range``).
         signature: numba signature of its one export, e.g. ``'void(f8[:], i8)'``.
+        release_gil: Let the export release the GIL while it runs (as ``njit(nogil=True)``
+            does), so that threads can run it at once; ``pycc`` has no option for it, so
+            its compilation flags get numba's ``release_gil`` for this build.
 
     Returns:
         The built extension module's path.
@@ -66,6 +69,7 @@ def build(kernel: Callable[..., Any], signature: str) -> Path:
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')  # numba.pycc's pending-deprecation notice
         from numba.pycc import CC
+        from numba.pycc import compiler as pycc_compiler
 
     directory = Path(inspect.getfile(kernel)).resolve().parent
     name = module_name(kernel)
@@ -77,7 +81,18 @@ def build(kernel: Callable[..., Any], signature: str) -> Path:
     cc.output_dir = str(directory)
     cc.verbose = False
     cc.export('kernel', signature)(kernel)
-    cc.compile()
+    flags_type: Any = pycc_compiler.Flags
+    if release_gil:
+        class _ReleasingFlags(flags_type):
+            def __init__(self, *args: Any, **kwargs: Any) -> None:
+                super().__init__(*args, **kwargs)
+                self.release_gil = True
+
+        setattr(pycc_compiler, 'Flags', _ReleasingFlags)
+    try:
+        cc.compile()
+    finally:
+        setattr(pycc_compiler, 'Flags', flags_type)
     built = sorted(directory.glob(f'{name}.*.so')) or sorted(directory.glob(f'{name}*.so'))
     if not built:
         raise RuntimeError(f'numba.pycc wrote no module {name} in {directory}')

@@ -112,11 +112,30 @@ def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wra
     return kernel
 
 
+SPLIT_FROM_DROPS = 64
+"""From this many drops in one call, the ahead-of-time kernel runs on two threads.
+
+Only from the main thread (a Dask worker's task threads share their machine already) and
+on a machine with two cores or more. Starting the thread costs tens of microseconds; 64
+drops of a 20-step call take about 0.1 ms (judgment).
+"""
+
+
+def _split_drops(n_drops: int) -> bool:
+    """Whether a compiled call of ``n_drops`` drops splits them over two threads."""
+    return (n_drops >= SPLIT_FROM_DROPS and _CPUS >= 2
+            and threading.current_thread() is threading.main_thread())
+
+
+_CPUS = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else (
+    os.cpu_count() or 1)
+
+
 def build_ahead_of_time() -> str:
     """Compile the kernel ahead of time (``scripts/setup.sh``); return the module's path."""
     from agas_common import aot
 
-    return str(aot.build(_advance_kernel, AOT_SIGNATURE))
+    return str(aot.build(_advance_kernel, AOT_SIGNATURE, release_gil=True))
 
 
 def _serial_kernel() -> Callable[..., None]:
@@ -458,11 +477,34 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
      row_base_k, trace_k, landed_k, landing_k, drop_steps_k) = arrays
     grid_k, east_k, north_k, east_slope_k, north_slope_k, table_k, slope_k, limits_k = static
     kernel = _compiled() if compiled else _interpreted()
-    kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
-           _DEG_TO_RAD, bool(controlled), row_base_k, grid_k, float(inv_step), east_k,
-           north_k, east_slope_k, north_slope_k, float(ground_msl_m), table_k, slope_k, limits_k,
-           *(float(c) for c in constants), float(dt_s), int(steps0), int(n_steps), trace_k,
-           int(trace.shape[2]), landed_k, landing_k, drop_steps_k)
+    scalars = (_DEG_TO_RAD, bool(controlled))
+    tables = (grid_k, float(inv_step), east_k, north_k, east_slope_k, north_slope_k,
+              float(ground_msl_m), table_k, slope_k, limits_k,
+              *(float(c) for c in constants), float(dt_s), int(steps0), int(n_steps))
+
+    def run(columns: slice) -> None:
+        """Step the drops ``columns`` (a slice of the arrays: views, written in place)."""
+        kernel(state_k[:, columns], response_k[:, columns], target_k[:, columns],
+               decay_half_k[columns], decay_full_k[columns], heading0_k[columns],
+               rate_k[columns], *scalars, row_base_k[columns], *tables, trace_k[columns],
+               int(trace.shape[2]), landed_k[columns], landing_k[columns],
+               drop_steps_k[columns])
+
+    if not compiled:
+        kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
+               *scalars, row_base_k, *tables, trace_k, int(trace.shape[2]), landed_k,
+               landing_k, drop_steps_k)
+    elif kernel is _AOT[0] and _split_drops(m):
+        # The build releases the GIL: the second half of the drops on a second thread.
+        half = (m + 1) // 2
+        other = threading.Thread(target=run, args=(slice(half, m),), name='agas-stepping')
+        other.start()
+        try:
+            run(slice(0, half))
+        finally:
+            other.join()
+    else:
+        run(slice(0, m))
     if not compiled:
         for array, values in ((state, state_k), (response, response_k), (landed, landed_k),
                               (landing_t_s, landing_k), (drop_steps, drop_steps_k)):

@@ -186,14 +186,15 @@ def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread(
         mode: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """A study's drops land on the same bits in the main thread and in any other.
 
-    Compiled by numba at run time, the main thread runs the kernel's parallel build (drops
-    over the cores), other threads (a Dask worker's tasks) its serial build: neither the
-    thread nor how the drops are shared out may change a number, and two threads may step
-    plants at once (the ahead-of-time build too).
+    From the main thread the drops are split over two threads (the ahead-of-time build
+    releases the GIL; numba's run-time build shares them out with ``prange``), from other
+    threads (a Dask worker's tasks) they run on that thread alone: neither the thread nor
+    how the drops are shared out may change a number, and two threads may step plants at
+    once.
     """
     _use_mode(monkeypatch, mode)
     rng = np.random.default_rng(21)
-    n = 40
+    n = 2 * stepping.SPLIT_FROM_DROPS + 1  # split unevenly
     wind = random_profiles(rng, n, np.arange(0.0, 1501.0, 50.0))
     pos = np.column_stack([rng.normal(0, 50, n), rng.normal(0, 50, n),
                            rng.uniform(300.0, 600.0, n)])
@@ -201,20 +202,24 @@ def test_compiled_kernel_flies_the_same_drops_from_a_worker_thread(
     rate = rng.normal(1.8, 1.0, n)
     commands = [rng.random((n, 4)) < 0.3 for _ in range(60)]
 
-    def fly() -> tuple[np.ndarray, np.ndarray]:
+    def fly() -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         plant = Plant(C9, wind, pos, heading0, rate, dt_s=0.05, ground_msl_m=150.0)
         for command in commands:
             plant.step(command, 1.0)
-        plant.fly_to_ground(np.zeros((n, 4), dtype=bool))
-        return plant.state.landing_enu_m, plant.state.landing_t_s
+        track = plant.fly_to_ground(np.zeros((n, 4), dtype=bool))
+        return plant.state.landing_enu_m, plant.state.landing_t_s, track
 
+    if mode == 'ahead-of-time' and stepping._CPUS >= 2:
+        assert stepping._split_drops(n)  # the main thread's calls do split
     main = fly()
     with ThreadPoolExecutor(max_workers=2) as pool:
         others = [future.result(timeout=600) for future in
                   [pool.submit(fly), pool.submit(fly)]]
-    for landing_enu_m, landing_t_s in others:
+    for landing_enu_m, landing_t_s, track in others:
         assert_array_equal(landing_enu_m, main[0])
         assert_array_equal(landing_t_s, main[1])
+        for ours, theirs in zip(track, main[2]):
+            assert_array_equal(ours, theirs)
     assert np.isfinite(main[1]).all()
     if mode == 'numba':  # both of numba's builds ran
         assert stepping._PARALLEL is not None and stepping._SERIAL is not None
