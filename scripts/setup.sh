@@ -102,7 +102,8 @@ fi
 # Build the hot loops ahead of time (agas_common/aot.py: numba.pycc, so that studies and
 # nodes need not load numba's compiler at each start); a no-op when the current sources
 # are built. Without the build everything runs, slower to start.
-"$VPY" "$ROOT/scripts/build_kernels.py" > "$STAMPS/kernels.log" 2>&1 \
+bash -c 'source "$1/scripts/env.sh" && python "$1/scripts/build_kernels.py"' _ "$ROOT" \
+  > "$STAMPS/kernels.log" 2>&1 \
   || { cat "$STAMPS/kernels.log" >&2
        die "building the compiled kernels failed (log: $STAMPS/kernels.log)" \
            "a C compiler (gcc) and the Python headers are needed; see the log"; }
