@@ -14,7 +14,7 @@ from typing import Any, Callable
 def main() -> int:
     """Build every kernel whose current source has no module yet."""
     from agas_common import aot
-    from agas_guidance import planner
+    from agas_guidance import flight_phase, planner
     from agas_sensors import distributions, geodesy, gps
     from agas_sim_plant import stepping
 
@@ -26,7 +26,8 @@ def main() -> int:
          lambda: geodesy.build_ahead_of_time()[0]),
         ('geodetic to ENU loop', geodesy._geodetic_to_local_kernel,
          lambda: geodesy.build_ahead_of_time()[1]),
-        ('plan position look-up', planner._position_kernel, planner.build_ahead_of_time)]
+        ('plan position look-up', planner._position_kernel, planner.build_ahead_of_time),
+        ('flight phase step', flight_phase._phase_kernel, flight_phase.build_ahead_of_time)]
     failed = False
     for label, kernel, build in kernels:
         if aot.load(kernel) is not None:

@@ -46,6 +46,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 import enum
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -231,6 +232,110 @@ def _since(since_s: FloatArray, holds: BoolArray, update: BoolArray, t_s: FloatA
     return np.where(update, np.where(holds, started, np.nan), since_s)
 
 
+_STATE_DTYPES = {'phase': np.int64, 'ref_t_s': np.float64, 'ref_enu_m': np.float64,
+                 'rate_enu_m_s': np.float64, 'falling_since_s': np.float64,
+                 'canopy_since_s': np.float64, 'ground_since_s': np.float64,
+                 'disarmed': np.bool_}
+
+
+def _phase_constants(params: FlightPhaseParams) -> NDArray[np.float64]:
+    """Return the thresholds of :func:`phase_step` as its kernel takes them (same floats)."""
+    return np.array([
+        params.max_plan_distance_m, -TIME_EPSILON_S, params.rate_baseline_s - TIME_EPSILON_S,
+        params.canopy_descent_min_m_s, params.max_horizontal_speed_m_s,
+        params.canopy_descent_max_m_s, params.top_margin_m, params.touchdown_rate_max_m_s,
+        params.touchdown_height_max_m, params.confirm_s - TIME_EPSILON_S,
+        params.touchdown_confirm_s - TIME_EPSILON_S, 1.0 if params.detect else 0.0])
+
+
+def _phase_kernel(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+        t_s, fix, ok, planned, release_altitude_m, constants, phase, ref_t_s, ref_enu_m,
+        rate_enu_m_s, falling_since_s, canopy_since_s, ground_since_s, disarmed, far_out,
+        descent_out, horizontal_out):
+    """:func:`phase_step` drop by drop (after its validity and plan look-up), in place.
+
+    The same comparisons and arithmetic as the numpy form, in the same order.
+    """
+    max_distance, minus_eps, baseline = constants[0], constants[1], constants[2]
+    descent_min, horizontal_max, descent_max = constants[3], constants[4], constants[5]
+    top_margin, touchdown_rate, touchdown_height = constants[6], constants[7], constants[8]
+    confirm, touchdown_confirm, detect_on = constants[9], constants[10], constants[11] != 0.0
+    for i in range(t_s.size):
+        t = t_s[i]
+        use_fix = ok[i]
+        ex = fix[i, 0] if use_fix else 0.0
+        ny = fix[i, 1] if use_fix else 0.0
+        far = use_fix and not (math.hypot(ex - planned[i, 0], ny - planned[i, 1])
+                               <= max_distance)
+        use = use_fix and not far
+        age = t - ref_t_s[i]
+        restart = use and (math.isnan(ref_t_s[i]) or not (age > minus_eps))
+        due = use and not restart and (age >= baseline)
+        if due:
+            for k in range(3):
+                rate_enu_m_s[i, k] = (fix[i, k] - ref_enu_m[i, k]) / age
+        if restart or due:
+            ref_t_s[i] = t
+            for k in range(3):
+                ref_enu_m[i, k] = fix[i, k]
+        descent = -rate_enu_m_s[i, 2]
+        horizontal = math.hypot(rate_enu_m_s[i, 0], rate_enu_m_s[i, 1])
+        falling = descent >= descent_min and horizontal <= horizontal_max
+        canopy = (falling and descent <= descent_max
+                  and fix[i, 2] <= release_altitude_m[i] + top_margin)
+        ground = abs(descent) <= touchdown_rate and fix[i, 2] <= touchdown_height
+        if use:
+            since = falling_since_s[i]
+            falling_since_s[i] = (t if math.isnan(since) else since) if falling else math.nan
+            since = canopy_since_s[i]
+            canopy_since_s[i] = (t if math.isnan(since) else since) if canopy else math.nan
+            since = ground_since_s[i]
+            ground_since_s[i] = (t if math.isnan(since) else since) if ground else math.nan
+        detect = detect_on and not disarmed[i]
+        now = phase[i]
+        safe = now == 0
+        armed = now == 1
+        guiding = now == 2
+        to_guiding = (detect and (safe or armed) and use
+                      and t - canopy_since_s[i] >= confirm)
+        to_armed = (detect and safe and not to_guiding and use
+                    and t - falling_since_s[i] >= confirm)
+        to_landed = (armed or guiding) and use and t - ground_since_s[i] >= touchdown_confirm
+        if to_guiding:
+            now = 2
+        if to_armed:
+            now = 1
+        if to_landed:
+            now = 3
+        phase[i] = now
+        far_out[i] = far
+        descent_out[i] = descent
+        horizontal_out[i] = horizontal
+
+
+PHASE_AOT_SIGNATURE = ('void(f8[:], f8[:,:], b1[:], f8[:,:], f8[:], f8[:], i8[:], f8[:], '
+                       'f8[:,:], f8[:,:], f8[:], f8[:], f8[:], b1[:], b1[:], f8[:], f8[:])')
+"""numba signature of the ahead-of-time build of ``_phase_kernel``."""
+
+_AOT: list[Any] = []
+
+
+def _phase_ahead_of_time() -> Any:
+    """Return the phase kernel built ahead of time, or None (looked up once per process)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_phase_kernel))
+    return _AOT[0]
+
+
+def build_ahead_of_time() -> str:
+    """Compile the phase kernel ahead of time (``scripts/setup.sh``); return its path."""
+    from agas_common import aot
+
+    return str(aot.build(_phase_kernel, PHASE_AOT_SIGNATURE))
+
+
 def phase_step(state: FlightPhaseState, t_s: ArrayLike, fix_enu_m: ArrayLike,
                valid: ArrayLike, plan: Plan, params: FlightPhaseParams
                ) -> tuple[FlightPhaseState, PhaseUpdate]:
@@ -258,6 +363,24 @@ def phase_step(state: FlightPhaseState, t_s: ArrayLike, fix_enu_m: ArrayLike,
         raise ValueError(f'phase_step for {n} drops needs fix_enu_m ({n}, 3), valid ({n},) '
                          f'and {n} plans; got {fix.shape}, {ok.shape}, {plan.n_drops}')
     s = state.copy()
+    kernel = _phase_ahead_of_time()
+    if kernel is not None:
+        with np.errstate(invalid='ignore'):
+            ok = ok & np.isfinite(fix).all(axis=1) & np.isfinite(t)
+            zeroed = np.where(ok[:, None], fix, 0.0)
+            planned = plan.position_at_altitude_en_m(
+                np.where(np.isfinite(zeroed[:, 2]), zeroed[:, 2], 0.0))
+        for name, dtype in _STATE_DTYPES.items():  # the kernel's types (a restored state)
+            setattr(s, name, np.ascontiguousarray(getattr(s, name), dtype=dtype))
+        far = np.empty(n, dtype=np.bool_)
+        descent = np.empty(n)
+        horizontal = np.empty(n)
+        kernel(np.ascontiguousarray(t), fix, ok, planned, plan.release_altitude_m,
+               _phase_constants(params), s.phase, s.ref_t_s, s.ref_enu_m, s.rate_enu_m_s,
+               s.falling_since_s, s.canopy_since_s, s.ground_since_s, s.disarmed, far,
+               descent, horizontal)
+        return s, PhaseUpdate(phase=s.phase.copy(), far_from_plan=far, descent_m_s=descent,
+                              horizontal_speed_m_s=horizontal)
     with np.errstate(invalid='ignore'):
         ok = ok & np.isfinite(fix).all(axis=1) & np.isfinite(t)
         far = ok & ~(plan_distance_m(np.where(ok[:, None], fix, 0.0), plan)

@@ -16,10 +16,11 @@ from typing import Any
 
 from agas_guidance.batch import simulate_drops
 from agas_guidance.controller import GuidanceController
-from agas_guidance.flight_phase import FlightPhase, FlightPhaseParams
+from agas_guidance.flight_phase import FlightPhase, FlightPhaseParams, FlightPhaseState, phase_step
 from agas_guidance.guidance_law import GuidanceMode, GuidanceParams
 from agas_guidance.scenario import draw_scenario
 import numpy as np
+from numpy.testing import assert_array_equal
 import pytest
 from support.synthetic_flight import (
     five_hz_drop,
@@ -239,3 +240,42 @@ def test_the_phase_survives_a_checkpoint(tmp_path: Path) -> None:
     path.write_text(json.dumps(data))
     older = load_checkpoint(path, 'sha256:0')
     assert older is not None and older.phase == -1
+
+
+def test_compiled_phase_step_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The phase step built ahead of time gives the numpy path's bits, every field.
+
+    Random states (every phase, NaN stamps and rates, disarmed rows), fixes with NaN and
+    infinities, invalid rows, and stamps that restart, fall short of and reach the rate
+    baseline, over many steps of a batch of plans.
+    """
+    from agas_guidance import flight_phase
+    from agas_guidance.batch import plan_scenarios
+    from agas_guidance.scenario import draw_scenario, drop_seeds
+
+    assert flight_phase._phase_ahead_of_time() is not None, (
+        'no ahead-of-time build of the current phase step: run scripts/setup.sh')
+    n = 50
+    plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(5, n)])
+    rng = np.random.default_rng(12)
+    params = FlightPhaseParams()
+    state = FlightPhaseState.initial(n)
+    state.phase = rng.integers(0, 4, n).astype(np.int64)
+    state.disarmed = rng.random(n) < 0.2
+    for step in range(120):
+        t = np.where(rng.random(n) < 0.9, step * 0.5, step * 0.5 - rng.uniform(0, 5, n))
+        fix = np.column_stack([rng.normal(0, 300, n), rng.normal(0, 300, n),
+                               rng.uniform(-20.0, 1500.0, n) - step * 5.0])
+        fix[rng.random((n, 3)) < 0.02] = np.nan
+        fix[rng.random((n, 3)) < 0.005] = np.inf
+        fix[rng.random(n) < 0.05, :2] = 9000.0  # far from the plan
+        valid = rng.random(n) < 0.9
+        compiled = phase_step(state, t, fix, valid, plan, params)
+        with monkeypatch.context() as patch:
+            patch.setattr(flight_phase, '_AOT', [None])
+            reference = phase_step(state, t, fix, valid, plan, params)
+        for ours, theirs in zip(compiled, reference):
+            for name, value in vars(ours).items():
+                assert_array_equal(value, getattr(theirs, name), err_msg=name)
+        state = compiled[0]
+    assert set(np.unique(state.phase)) >= {int(FlightPhase.LANDED)}
