@@ -13,25 +13,25 @@ from typing import Any, Callable
 
 def main() -> int:
     """Build every kernel whose current source has no module yet."""
-    from agas_common import aot
     from agas_guidance import flight_phase, planner
     from agas_sensors import distributions, geodesy, gps
     from agas_sim_plant import stepping
 
-    kernels: list[tuple[str, Callable[..., Any], Callable[[], str]]] = [
-        ('plant stepping kernel', stepping._advance_kernel, stepping.build_ahead_of_time),
-        ('GPS filter loop', gps._filter_kernel, gps.build_ahead_of_time),
-        ('erfc loop', distributions._erfc_loop, distributions.build_ahead_of_time),
-        ('ENU to geodetic loop', geodesy._local_to_geodetic_kernel,
-         lambda: geodesy.build_ahead_of_time()[0]),
-        ('geodetic to ENU loop', geodesy._geodetic_to_local_kernel,
-         lambda: geodesy.build_ahead_of_time()[1]),
-        ('plan position look-up', planner._position_kernel, planner.build_ahead_of_time),
-        ('flight phase step', flight_phase._phase_kernel, flight_phase.build_ahead_of_time)]
+    kernels: list[tuple[str, Callable[[], Any], Callable[[], Any]]] = [
+        ('plant stepping kernel', stepping._ahead_of_time, stepping.build_ahead_of_time),
+        ('GPS filter loop', gps._ahead_of_time, gps.build_ahead_of_time),
+        ('erfc loop', distributions._ahead_of_time, distributions.build_ahead_of_time),
+        ('geodesy loops',
+         lambda: (geodesy._ahead_of_time(geodesy._local_to_geodetic_kernel)
+                  and geodesy._ahead_of_time(geodesy._geodetic_to_local_kernel)),
+         geodesy.build_ahead_of_time),
+        ('plan position look-up', planner._position_ahead_of_time, planner.build_ahead_of_time),
+        ('flight phase step', flight_phase._phase_ahead_of_time,
+         flight_phase.build_ahead_of_time)]
     failed = False
-    for label, kernel, build in kernels:
-        if aot.load(kernel) is not None:
-            print(f'{label}: built ({aot.module_name(kernel)})')
+    for label, loaded, build in kernels:
+        if loaded() is not None:
+            print(f'{label}: built already')
             continue
         start = time.perf_counter()
         try:

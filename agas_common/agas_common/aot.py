@@ -10,9 +10,10 @@ source is compiled by the same LLVM pipeline, without ``fastmath``, so the resul
 run-time build's to the bit (the packages' tests check them against their numpy
 references).
 
-The module of a kernel is named after a digest of the kernel's source text, so an edited
-kernel never runs a stale build: its module is then missing and the caller falls back to
-numba at run time (or to interpreting the same source) until ``setup.sh`` builds it again.
+The module of a kernel is named after a digest of the kernel's source text and its build's
+signature and options, so an edited kernel never runs a stale build: its module is then
+missing and the caller falls back to numba at run time (or to its numpy form, or to
+interpreting the same source) until ``setup.sh`` builds it again.
 ``numba.pycc`` is marked for deprecation (pending) by numba; numba is pinned, and without
 the module everything still runs, only slower to start.
 """
@@ -28,21 +29,28 @@ from typing import Any, Callable
 __all__ = ['build', 'load', 'module_name']
 
 
-def module_name(kernel: Callable[..., Any]) -> str:
-    """Return the extension module name of ``kernel``'s build: ``_aot_<name>_<digest>``."""
-    digest = hashlib.sha256(inspect.getsource(kernel).encode()).hexdigest()[:16]
+def module_name(kernel: Callable[..., Any], signature: str, release_gil: bool = False) -> str:
+    """Return the extension module name of a build: ``_aot_<name>_<digest>``.
+
+    The digest covers the kernel's source text and the build's signature and options, so a
+    change to any of them names another module.
+    """
+    text = f'{inspect.getsource(kernel)}\n{signature}\nrelease_gil={release_gil}'
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
     return f'_aot_{kernel.__name__.lstrip("_")}_{digest}'
 
 
-def load(kernel: Callable[..., Any]) -> Callable[..., Any] | None:
+def load(kernel: Callable[..., Any], signature: str, release_gil: bool = False
+         ) -> Callable[..., Any] | None:
     """Return the ahead-of-time build of ``kernel`` (its package's module), or None.
 
-    None when the module of the current source is not built (a fresh clone before
-    ``setup.sh``, or an edited kernel).
+    None when the module of the current source, signature and options is not built (a
+    fresh clone before ``setup.sh``, or an edited kernel).
     """
     package = kernel.__module__.rpartition('.')[0]
     try:
-        module = importlib.import_module(f'{package}.{module_name(kernel)}')
+        module = importlib.import_module(
+            f'{package}.{module_name(kernel, signature, release_gil)}')
     except ImportError:
         return None
     compiled: Callable[..., Any] = module.kernel
@@ -72,7 +80,7 @@ def build(kernel: Callable[..., Any], signature: str, release_gil: bool = False)
         from numba.pycc import compiler as pycc_compiler
 
     directory = Path(inspect.getfile(kernel)).resolve().parent
-    name = module_name(kernel)
+    name = module_name(kernel, signature, release_gil)
     stem = name.rsplit('_', 1)[0]
     for old in directory.glob(f'{stem}_*.so'):
         if not old.name.startswith(f'{name}.'):

@@ -325,7 +325,7 @@ def _phase_ahead_of_time() -> Any:
     if not _AOT:
         from agas_common import aot
 
-        _AOT.append(aot.load(_phase_kernel))
+        _AOT.append(aot.load(_phase_kernel, PHASE_AOT_SIGNATURE))
     return _AOT[0]
 
 

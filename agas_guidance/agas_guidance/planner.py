@@ -488,7 +488,7 @@ def _position_ahead_of_time() -> Any:
     if not _AOT:
         from agas_common import aot
 
-        _AOT.append(aot.load(_position_kernel))
+        _AOT.append(aot.load(_position_kernel, POSITION_AOT_SIGNATURE))
     return _AOT[0]
 
 

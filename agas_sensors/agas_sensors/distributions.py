@@ -49,7 +49,7 @@ def _ahead_of_time() -> Callable[..., None] | None:
     if not _AOT:
         from agas_common import aot
 
-        _AOT.append(aot.load(_erfc_loop))
+        _AOT.append(aot.load(_erfc_loop, ERFC_AOT_SIGNATURE))
     return _AOT[0]
 
 

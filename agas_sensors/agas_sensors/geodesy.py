@@ -374,6 +374,9 @@ LOCAL_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8, i8, f8[:], f8[:], f8
 GEODETIC_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8[:,:])'
 """numba signature of the ahead-of-time build of ``_geodetic_to_local_kernel``."""
 
+_SIGNATURES = {'_local_to_geodetic_kernel': LOCAL_AOT_SIGNATURE,
+               '_geodetic_to_local_kernel': GEODETIC_AOT_SIGNATURE}
+
 _AOT: dict[str, Callable[..., None] | None] = {}
 
 
@@ -382,7 +385,7 @@ def _ahead_of_time(kernel: Callable[..., None]) -> Callable[..., None] | None:
     if kernel.__name__ not in _AOT:
         from agas_common import aot
 
-        _AOT[kernel.__name__] = aot.load(kernel)
+        _AOT[kernel.__name__] = aot.load(kernel, _SIGNATURES[kernel.__name__])
     return _AOT[kernel.__name__]
 
 

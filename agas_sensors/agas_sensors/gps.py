@@ -458,7 +458,7 @@ def _ahead_of_time() -> Callable[..., None] | None:
     if not _AOT:
         from agas_common import aot
 
-        _AOT.append(aot.load(_filter_kernel))
+        _AOT.append(aot.load(_filter_kernel, FILTER_AOT_SIGNATURE))
     return _AOT[0]
 
 

@@ -71,6 +71,9 @@ AOT_SIGNATURE = ('void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:], f8[:], f8[:], f8
                  'f8, f8, i8, i8, f8[:,:,:], i8, b1[:], f8[:], i8[:])')
 """numba signature of the kernel's ahead-of-time build (the arguments of advance_drops)."""
 
+AOT_RELEASES_GIL = True
+"""The build releases the GIL while it runs (two threads step a study's drops at once)."""
+
 _AOT: list[Callable[..., None] | None] = []
 
 
@@ -79,7 +82,7 @@ def _ahead_of_time() -> Callable[..., None] | None:
     if not _AOT:
         from agas_common import aot
 
-        _AOT.append(aot.load(_advance_kernel))
+        _AOT.append(aot.load(_advance_kernel, AOT_SIGNATURE, release_gil=AOT_RELEASES_GIL))
     return _AOT[0]
 
 
@@ -135,7 +138,7 @@ def build_ahead_of_time() -> str:
     """Compile the kernel ahead of time (``scripts/setup.sh``); return the module's path."""
     from agas_common import aot
 
-    return str(aot.build(_advance_kernel, AOT_SIGNATURE, release_gil=True))
+    return str(aot.build(_advance_kernel, AOT_SIGNATURE, release_gil=AOT_RELEASES_GIL))
 
 
 def _serial_kernel() -> Callable[..., None]:
