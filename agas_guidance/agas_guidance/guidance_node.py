@@ -24,7 +24,10 @@ Decisions:
 * Before a plan has arrived nothing is commanded; a ``GuidanceStatus`` with mode WAITING
   and FAULT_NO_PLAN (or FAULT_BAD_PLAN and why) is published once per fix. In lockstep the
   fixes are buffered and decided as soon as the plan arrives; on hardware they are not
-  (a late plan is flown from the next fix).
+  (a late plan is flown from the next fix). In lockstep a fix that comes before any plan
+  is reported only after ``LOCKSTEP_PLAN_GRACE_S`` of wall time without one (the plan and
+  the first fix come from different nodes, and the lockstep waits for this fix's command
+  anyway), so a graph whose plan is still in transit records no spurious WAITING status.
 * Lockstep only: a fix whose stamp was already decided (a step re-sent by the plant)
   re-publishes the same command without deciding (nor counting inputs) again; an older
   stamp is ignored.
@@ -141,6 +144,7 @@ from agas_sensors.fix_messages import fix_geodetic
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import QuaternionStamped, TwistWithCovarianceStamped
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, NavSatFix
@@ -162,6 +166,11 @@ ARM_AT_START_CHOICES = ('lockstep', 'always', 'never')
 
 MAX_BUFFERED = 64
 """Fixes / headings held while waiting for their partner or the plan (oldest dropped)."""
+
+LOCKSTEP_PLAN_GRACE_S = 2.0
+"""Wall seconds a lockstep fix that came before any plan waits for one before WAITING is
+reported (judgment: a plan in transit between started nodes arrives within milliseconds
+to a second even on a loaded machine; a missing plan is still reported promptly)."""
 
 MAX_STALE_CHECK_PERIOD_S = 0.5
 """Longest period of the stale-fix timer, s (it runs at min(this, fix_timeout_s / 4))."""
@@ -543,6 +552,8 @@ class GuidanceControllerNode(Node):
         self._last_stamp_ns = -1
         self._last_command: RiserCommand | None = None
         self._waiting_reported_ns = -1
+        self._plan_grace: Any = None  # the wall timer of a lockstep fix waiting for a plan
+        self._plan_grace_over = False
         self._last_valid_s: float | None = None
         self._last_fix_received_s: float | None = None
         self._last_now_s: float | None = None
@@ -799,12 +810,33 @@ class GuidanceControllerNode(Node):
                     del buffer[done_ns]
 
     def _report_waiting(self, stamp_ns: int) -> None:
-        """Status WAITING / FAULT_NO_PLAN, once per fix stamp (no command is sent)."""
+        """Status WAITING / FAULT_NO_PLAN, once per fix stamp (no command is sent).
+
+        In lockstep with no plan refused, after ``LOCKSTEP_PLAN_GRACE_S`` of wall time
+        without a plan (a steady-clock timer: the sim clock waits for this fix's command).
+        """
         if stamp_ns == self._waiting_reported_ns:
+            return
+        in_transit = self.config.lockstep and self._plan_faults == Fault.NO_PLAN  # not refused
+        if in_transit and self._plan_grace is None:
+            self._plan_grace = self.create_timer(
+                LOCKSTEP_PLAN_GRACE_S, self._on_plan_grace,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        if in_transit and not self._plan_grace_over:
             return
         self._waiting_reported_ns = stamp_ns
         faults = self._plan_faults if self._plan_faults else Fault.NO_PLAN
         self._publish_status(self._fixes[stamp_ns].header.stamp, GuidanceMode.WAITING, faults)
+
+    def _on_plan_grace(self) -> None:
+        """End the grace for a lockstep plan: report the fixes still waiting."""
+        if self._plan_grace is not None:
+            self._plan_grace.cancel()
+            self.destroy_timer(self._plan_grace)
+        self._plan_grace_over = True
+        if self._controller is None and self._fixes:
+            self._report_waiting(min(self._fixes))
 
     # ------------------------------------------------------------------ hardware
 
