@@ -87,13 +87,16 @@ def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
         fig = Figure(figsize=(8, 7))
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.925)
         ax = fig.add_subplot(projection='3d')
-        for i, track in enumerate(base.tracks):
+        colors = [f'C{i % 10}' for i in range(len(base.tracks))]
+        for track, color in zip(base.tracks, colors):
             pos = track['pos_enu_m']
-            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=1, color=f'C{i % 10}')
-            ax.scatter(pos[0, 0], pos[0, 1], pos[0, 2], color=f'C{i % 10}', s=12, marker='^')
+            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=1, color=color)
             plan = track['plan_en_m']
             ax.plot(plan[:, 0], plan[:, 1], track['plan_altitude_m'], lw=0.8, ls='--',
-                    color=f'C{i % 10}', alpha=0.6)
+                    color=color, alpha=0.6)
+        release = np.array([track['pos_enu_m'][0] for track in base.tracks])
+        ax.scatter(release[:, 0], release[:, 1], release[:, 2], color=colors, s=12,
+                   marker='^', depthshade=False)  # one collection, each in its track's color
         ax.scatter([0.0], [0.0], [0.0], color='r', s=40, marker='x', label='target')
         ax.set_xlabel('east [m]')
         ax.set_ylabel('north [m]')
