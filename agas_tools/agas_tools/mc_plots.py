@@ -64,9 +64,8 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
-    """Landing scatter with CEP circles, a 3-D plot of trajectories, inputs histogram."""
-    written: list[Path] = []
+def landing_scatter(study: 'StudyResult', out_dir: Path) -> Path:
+    """Landing points of each run (controlled if flown, uncontrolled) with their CEP circle."""
     panels = [(study.uncontrolled, 'uncontrolled', 'tab:gray')]
     if study.controlled is not None:
         panels.insert(0, (study.controlled, 'controlled (paper)', 'tab:blue'))
@@ -80,49 +79,65 @@ def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
     for ax, (result, title, color) in zip(fig.subplots(1, len(panels), squeeze=False)[0],
                                           panels):
         _scatter(ax, result, title, color)
-    written.append(_save(fig, out_dir / 'landing_scatter.png'))
+    return _save(fig, out_dir / 'landing_scatter.png')
 
+
+def trajectories_3d(study: 'StudyResult', out_dir: Path) -> Path | None:
+    """Flown paths and plans of the recorded drops in 3-D (None: no drop recorded)."""
     base = study.controlled or study.uncontrolled
-    if base.tracks:
-        fig = Figure(figsize=(8, 7))
-        fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.925)
-        ax = fig.add_subplot(projection='3d')
-        colors = [f'C{i % 10}' for i in range(len(base.tracks))]
-        for track, color in zip(base.tracks, colors):
-            pos = track['pos_enu_m']
-            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=1, color=color)
-            plan = track['plan_en_m']
-            ax.plot(plan[:, 0], plan[:, 1], track['plan_altitude_m'], lw=0.8, ls='--',
-                    color=color, alpha=0.6)
-        release = np.array([track['pos_enu_m'][0] for track in base.tracks])
-        ax.scatter(release[:, 0], release[:, 1], release[:, 2], color=colors, s=12,
-                   marker='^', depthshade=False)  # one collection, each in its track's color
-        ax.scatter([0.0], [0.0], [0.0], color='r', s=40, marker='x', label='target')
-        ax.set_xlabel('east [m]')
-        ax.set_ylabel('north [m]')
-        ax.set_zlabel('height above target [m]')
-        ax.set_title(f'{len(base.tracks)} drops: release points (^), flown paths (solid), '
-                     'plans (dashed)\n(cf. paper Fig. 20)', fontsize=10)
-        ax.legend(loc='upper left')
-        written.append(_save(fig, out_dir / 'trajectories_3d.png'))
+    if not base.tracks:
+        return None
+    fig = Figure(figsize=(8, 7))
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.925)
+    ax = fig.add_subplot(projection='3d')
+    colors = [f'C{i % 10}' for i in range(len(base.tracks))]
+    for track, color in zip(base.tracks, colors):
+        pos = track['pos_enu_m']
+        ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=1, color=color)
+        plan = track['plan_en_m']
+        ax.plot(plan[:, 0], plan[:, 1], track['plan_altitude_m'], lw=0.8, ls='--',
+                color=color, alpha=0.6)
+    release = np.array([track['pos_enu_m'][0] for track in base.tracks])
+    ax.scatter(release[:, 0], release[:, 1], release[:, 2], color=colors, s=12,
+               marker='^', depthshade=False)  # one collection, each in its track's color
+    ax.scatter([0.0], [0.0], [0.0], color='r', s=40, marker='x', label='target')
+    ax.set_xlabel('east [m]')
+    ax.set_ylabel('north [m]')
+    ax.set_zlabel('height above target [m]')
+    ax.set_title(f'{len(base.tracks)} drops: release points (^), flown paths (solid), '
+                 'plans (dashed)\n(cf. paper Fig. 20)', fontsize=10)
+    ax.legend(loc='upper left')
+    return _save(fig, out_dir / 'trajectories_3d.png')
 
-    if study.controlled is not None:
-        inputs = study.controlled.inputs_used
-        fig = Figure(figsize=(7, 4.5))
-        ax = fig.add_subplot()
-        bins = np.arange(0, max(int(inputs.max()), 26) + 2) - 0.5
-        ax.hist(inputs, bins=bins, color='tab:blue', alpha=0.8)  # type: ignore[arg-type]
-        tallest = float(np.bincount(inputs.astype(int)).max())
-        fig.subplots_adjust(left=(_label_room_in(1.05 * tallest, False) - 0.05) / 7,
-                            right=1 - 0.15 / 7, bottom=0.585 / 4.5, top=1 - 0.365 / 4.5)
-        ax.axvline(GAS_BUDGET_INPUTS, color='r', ls='--',
-                   label=f'gas budget ({GAS_BUDGET_INPUTS} inputs)')
-        ax.axvline(inputs.mean(), color='k', label=f'mean {inputs.mean():.1f}')
-        ax.set_xlabel('riser inputs per drop')
-        ax.set_ylabel('drops')
-        ax.set_title(f'Control inputs per drop (max {int(inputs.max())}, '
-                     f'{int((inputs > GAS_BUDGET_INPUTS).sum())} drops over budget)')
-        ax.legend()
-        ax.grid(alpha=0.3)
-        written.append(_save(fig, out_dir / 'inputs_histogram.png'))
-    return written
+
+def inputs_histogram(study: 'StudyResult', out_dir: Path) -> Path | None:
+    """Riser inputs per controlled drop against the gas budget (None: no controlled run)."""
+    if study.controlled is None:
+        return None
+    inputs = study.controlled.inputs_used
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.add_subplot()
+    bins = np.arange(0, max(int(inputs.max()), 26) + 2) - 0.5
+    ax.hist(inputs, bins=bins, color='tab:blue', alpha=0.8)  # type: ignore[arg-type]
+    tallest = float(np.bincount(inputs.astype(int)).max())
+    fig.subplots_adjust(left=(_label_room_in(1.05 * tallest, False) - 0.05) / 7,
+                        right=1 - 0.15 / 7, bottom=0.585 / 4.5, top=1 - 0.365 / 4.5)
+    ax.axvline(GAS_BUDGET_INPUTS, color='r', ls='--',
+               label=f'gas budget ({GAS_BUDGET_INPUTS} inputs)')
+    ax.axvline(inputs.mean(), color='k', label=f'mean {inputs.mean():.1f}')
+    ax.set_xlabel('riser inputs per drop')
+    ax.set_ylabel('drops')
+    ax.set_title(f'Control inputs per drop (max {int(inputs.max())}, '
+                 f'{int((inputs > GAS_BUDGET_INPUTS).sum())} drops over budget)')
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, out_dir / 'inputs_histogram.png')
+
+
+FIGURES = (landing_scatter, trajectories_3d, inputs_histogram)
+"""The study's figures, in the order their files are listed."""
+
+
+def montecarlo_plots(study: 'StudyResult', out_dir: Path) -> list[Path]:
+    """Landing scatter with CEP circles, a 3-D plot of trajectories, inputs histogram."""
+    return [path for figure in FIGURES if (path := figure(study, out_dir)) is not None]

@@ -125,10 +125,14 @@ CSV_FIELDS = ['index', 'seed', 'release_altitude_m', 'release_offset_east_m',
 
 
 def write_outputs(study: StudyResult, out_dir: Path,
-                  progress: Callable[[str, int, int], None] | None = None) -> list[Path]:
+                  progress: Callable[[str, int, int], None] | None = None,
+                  plots: Callable[[StudyResult, Path], list[Path]] | None = None
+                  ) -> list[Path]:
     """Write summary.json, drops.csv and the plots; return the files written.
 
-    ``progress('writing', rows, runs)`` is told the rows written.
+    ``progress('writing', rows, runs)`` is told the rows written. ``plots(study, out_dir)``
+    draws the plots (default :func:`agas_tools.mc_plots.montecarlo_plots`; ``agas
+    montecarlo`` passes :meth:`agas_tools.plot_worker.PlotWorker.plots`).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     base = study.controlled or study.uncontrolled
@@ -151,8 +155,11 @@ def write_outputs(study: StudyResult, out_dir: Path,
                              for k, v in row.items()})
             if progress is not None and (i + 1) % 1000 == 0:
                 progress('writing', i + 1, len(study.scenarios))
-    from agas_tools.mc_plots import montecarlo_plots
-    plots = montecarlo_plots(study, out_dir)
+    if plots is None:
+        from agas_tools.mc_plots import montecarlo_plots
+
+        plots = montecarlo_plots
+    figures = plots(study, out_dir)
     if progress is not None:
         progress('writing', len(study.scenarios), len(study.scenarios))
-    return [summary_path, csv_path, *plots]
+    return [summary_path, csv_path, *figures]

@@ -57,17 +57,20 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.out, '--out', force=args.force, directory=True)
     if chunked:
         return run_chunked(args)
+    from agas_tools.plot_worker import PlotWorker
+
     progress = StudyProgress('agas montecarlo', quiet=args.quiet, silent=args.no_progress)
     try:
-        try:
-            config = study_from_args(args)
-            study = run_study(args.runs, args.seed, controller=config.law.law,
-                              law_params=config.law.law_params, config=config.scenario,
-                              guidance=config.guidance, progress=progress,
-                              models=config.models)
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
-        files = write_outputs(study, args.out, progress=progress)
+        with PlotWorker() as worker:  # imports matplotlib in a child while the study runs
+            try:
+                config = study_from_args(args)
+                study = run_study(args.runs, args.seed, controller=config.law.law,
+                                  law_params=config.law.law_params, config=config.scenario,
+                                  guidance=config.guidance, progress=progress,
+                                  models=config.models)
+            except ValueError as exc:
+                raise UsageError(str(exc)) from None
+            files = write_outputs(study, args.out, progress=progress, plots=worker.plots)
     finally:
         progress.close()
     print_summary(study.summary(), files)

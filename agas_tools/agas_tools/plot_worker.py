@@ -1,0 +1,156 @@
+"""The plots of ``agas montecarlo`` drawn by a forked process, its matplotlib imported early.
+
+:class:`PlotWorker` forks before the study: the child imports matplotlib while the study
+runs (on the core the study leaves idle most of the time) and waits on a pipe for the
+figures' data (:func:`plot_data`). Once they arrive it forks once more, so the 3-D plot and
+the two others are drawn at the same time, and it answers with the files written. The
+parent never imports matplotlib. Without ``os.fork``, or when the child fails in any way,
+:meth:`PlotWorker.plots` draws the plots in the calling process instead (an error in a
+figure is then raised there, as it would be without the worker).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+import pickle
+import signal
+from types import SimpleNamespace
+from typing import Any, Callable, NoReturn, TYPE_CHECKING
+import warnings
+
+if TYPE_CHECKING:  # pragma: no cover
+    from agas_tools.montecarlo import StudyResult
+
+_TRACK_KEYS = ('pos_enu_m', 'plan_en_m', 'plan_altitude_m')
+
+
+def plot_data(study: StudyResult) -> SimpleNamespace:
+    """Return the parts of ``study`` its figures read (small and picklable)."""
+
+    def run(result: Any) -> SimpleNamespace | None:
+        if result is None:
+            return None
+        tracks = [{key: track[key] for key in _TRACK_KEYS} for track in result.tracks]
+        return SimpleNamespace(landing_en_m=result.landing_en_m,
+                               target_en_m=result.target_en_m, miss_m=result.miss_m,
+                               inputs_used=result.inputs_used, tracks=tracks)
+
+    return SimpleNamespace(controlled=run(study.controlled),
+                           uncontrolled=run(study.uncontrolled))
+
+
+class PlotWorker:
+    """A forked process that imports matplotlib now and draws the study's plots later.
+
+    Call :meth:`plots` once with the study, or :meth:`close` if there is none (a failed
+    study): the child then ends. Usable as a context manager (closed on exit).
+    """
+
+    def __init__(self) -> None:
+        self._pid: int | None = None
+        self._send: int | None = None
+        self._receive: int | None = None
+        if not hasattr(os, 'fork'):
+            return
+        to_child, to_parent = os.pipe(), os.pipe()
+        with warnings.catch_warnings():
+            # Python >= 3.12 warns on forking a process with threads (numpy's BLAS pool):
+            # the child runs only this module's code and matplotlib, never BLAS threads.
+            warnings.simplefilter('ignore', DeprecationWarning)
+            pid = os.fork()
+        if pid == 0:  # the child
+            os.close(to_child[1])
+            os.close(to_parent[0])
+            _serve(to_child[0], to_parent[1])
+        os.close(to_child[0])
+        os.close(to_parent[1])
+        self._pid, self._send, self._receive = pid, to_child[1], to_parent[0]
+
+    def __enter__(self) -> PlotWorker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def plots(self, study: StudyResult, out_dir: Path) -> list[Path]:
+        """Draw the study's plots into ``out_dir``; return the files written."""
+        written = None
+        if self._send is not None and self._receive is not None:
+            try:
+                with os.fdopen(self._send, 'wb') as pipe:
+                    self._send = None
+                    pickle.dump((plot_data(study), out_dir), pipe)
+                with os.fdopen(self._receive, 'rb') as pipe:
+                    self._receive = None
+                    written = pickle.load(pipe)
+            except (OSError, EOFError, pickle.UnpicklingError):
+                written = None
+        self.close()
+        if not isinstance(written, list):
+            from agas_tools.mc_plots import montecarlo_plots
+
+            return montecarlo_plots(study, out_dir)
+        return written
+
+    def close(self) -> None:
+        """End the child (if it has not answered yet) and reap it."""
+        for fd in (self._send, self._receive):
+            if fd is not None:
+                os.close(fd)
+        self._send = self._receive = None
+        if self._pid is not None:
+            try:
+                os.kill(self._pid, signal.SIGKILL)  # done already, or no plots wanted
+            except ProcessLookupError:
+                pass
+            os.waitpid(self._pid, 0)
+            self._pid = None
+
+
+def _serve(receive: int, reply: int) -> NoReturn:
+    """Run the child: import matplotlib, wait for the data, draw, answer and end."""
+    code = 1
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent to handle
+        from agas_tools.mc_plots import inputs_histogram, landing_scatter, trajectories_3d
+        from matplotlib.figure import Figure
+        import mpl_toolkits.mplot3d  # type: ignore[import-untyped]  # noqa: F401 - for '3d'
+
+        # Load the font, the Agg canvas and the PNG writer now, not after the study.
+        warm = Figure(figsize=(1, 1))
+        warm.text(0.5, 0.5, '0')
+        warm.savefig(io.BytesIO(), format='png')
+        with os.fdopen(receive, 'rb') as pipe:
+            study, out_dir = pickle.load(pipe)  # EOFError: the parent wants no plots
+        from_helper = os.pipe()
+        helper = os.fork()
+        if helper == 0:  # draws the 3-D plot and the histogram meanwhile
+            os.close(from_helper[0])
+            _draw(from_helper[1], (trajectories_3d, inputs_histogram), study, out_dir)
+        os.close(from_helper[1])
+        written = [landing_scatter(study, out_dir)]
+        with os.fdopen(from_helper[0], 'rb') as pipe:
+            written += pickle.load(pipe)  # EOFError: the helper failed
+        os.waitpid(helper, 0)
+        with os.fdopen(reply, 'wb') as pipe:
+            pickle.dump(written, pipe)
+        code = 0
+    except BaseException:  # noqa: B036 - any failure: the parent draws the plots itself
+        pass
+    os._exit(code)
+
+
+def _draw(reply: int, figures: tuple[Callable[[Any, Path], Path | None], ...], study: Any,
+          out_dir: Path) -> NoReturn:
+    """Run the helper: draw ``figures``, send the files written (nothing if one failed)."""
+    code = 1
+    try:
+        written = [path for figure in figures if (path := figure(study, out_dir)) is not None]
+        with os.fdopen(reply, 'wb') as pipe:
+            pickle.dump(written, pipe)
+        code = 0
+    except BaseException:  # noqa: B036 - the child sees no answer and gives up
+        pass
+    os._exit(code)
