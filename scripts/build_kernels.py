@@ -16,6 +16,7 @@ def main() -> int:
     from agas_guidance import flight_phase, planner
     from agas_sensors import distributions, geodesy, gps
     from agas_sim_plant import stepping
+    from agas_sim_plant.wind import generators
 
     kernels: list[tuple[str, Callable[[], Any], Callable[[], Any]]] = [
         ('plant stepping kernel', stepping._ahead_of_time, stepping.build_ahead_of_time),
@@ -27,7 +28,8 @@ def main() -> int:
          geodesy.build_ahead_of_time),
         ('plan position look-up', planner._position_ahead_of_time, planner.build_ahead_of_time),
         ('flight phase step', flight_phase._phase_ahead_of_time,
-         flight_phase.build_ahead_of_time)]
+         flight_phase.build_ahead_of_time),
+        ('wind recursion', generators._recursion_ahead_of_time, generators.build_ahead_of_time)]
     failed = False
     for label, loaded, build in kernels:
         if loaded() is not None:

@@ -266,14 +266,24 @@ def test_half_hour_forecast_differs_by_about_4_m_s_over_1000_m() -> None:
     assert 3.0 <= np.median(error.max(axis=1)) <= 5.0
 
 
-def test_one_profile_recursion_equals_the_vectorized_one_bit_for_bit() -> None:
-    """A drop's own wind (N = 1, Python floats) is row i of a large batch (numpy rows)."""
+def test_one_profile_recursion_equals_the_vectorized_one_bit_for_bit(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A drop's own wind (N = 1, Python floats) is row i of a large batch (numpy rows).
+
+    And the recursion built ahead of time gives both the same bits.
+    """
+    from agas_sim_plant.wind import generators
     from agas_sim_plant.wind.generators import _gauss_markov_along_altitude
 
+    assert generators._recursion_ahead_of_time() is not None, (
+        'no ahead-of-time build of the current wind recursion: run scripts/setup.sh')
     rng = np.random.default_rng(5)
     altitude_m = np.cumsum(rng.uniform(1.0, 60.0, 120))
     white = rng.standard_normal((10, altitude_m.size, 2))
+    compiled = _gauss_markov_along_altitude(white, altitude_m, 300.0)
+    monkeypatch.setattr(generators, '_AOT', [None])
     batch = _gauss_markov_along_altitude(white, altitude_m, 300.0)
+    assert_array_equal(compiled, batch)
     for i in range(white.shape[0]):
         single = _gauss_markov_along_altitude(white[i:i + 1], altitude_m, 300.0)
         assert_array_equal(single[0], batch[i])

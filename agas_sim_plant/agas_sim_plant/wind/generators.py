@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from typing import Any
 
 from agas_sim_plant.wind.profiles import FloatArray, wind_enu_from_speed_direction, WindProfile
 import numpy as np
@@ -169,6 +170,10 @@ def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
     phi = np.exp(-np.diff(altitude_m) / correlation_m)
     gain = np.sqrt(1.0 - phi * phi)
     out = np.empty_like(white)
+    kernel = _recursion_ahead_of_time()
+    if kernel is not None:
+        kernel(np.ascontiguousarray(white, dtype=np.float64), phi, gain, out)
+        return out
     if white.shape[0] * white.shape[2] <= _SCALAR_SERIES_MAX:
         # A few series (one drop's profile): the same products and sums in Python floats
         # (IEEE doubles, so the same bits), without numpy's per-call cost on tiny rows.
@@ -190,7 +195,41 @@ def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
 
 
 _SCALAR_SERIES_MAX = 8
-"""Up to this many series the recursion runs in Python floats, beyond it in numpy rows."""
+"""Up to this many series the recursion runs in Python floats, beyond it in numpy rows
+(without the ahead-of-time build, which runs every series)."""
+
+
+def _recursion_kernel(white, phi, gain, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
+    """Run the recursion of :func:`_gauss_markov_along_altitude` series by series."""
+    for i in range(white.shape[0]):
+        for c in range(white.shape[2]):
+            previous = white[i, 0, c]
+            out[i, 0, c] = previous
+            for k in range(1, white.shape[1]):
+                previous = phi[k - 1] * previous + gain[k - 1] * white[i, k, c]
+                out[i, k, c] = previous
+
+
+RECURSION_AOT_SIGNATURE = 'void(f8[:,:,:], f8[:], f8[:], f8[:,:,:])'
+"""numba signature of the ahead-of-time build of ``_recursion_kernel``."""
+
+_AOT: list[Any] = []
+
+
+def _recursion_ahead_of_time() -> Any:
+    """Return the recursion built ahead of time, or None (looked up once per process)."""
+    if not _AOT:
+        from agas_common import aot
+
+        _AOT.append(aot.load(_recursion_kernel, RECURSION_AOT_SIGNATURE))
+    return _AOT[0]
+
+
+def build_ahead_of_time() -> str:
+    """Compile the recursion ahead of time (``scripts/setup.sh``); return its path."""
+    from agas_common import aot
+
+    return str(aot.build(_recursion_kernel, RECURSION_AOT_SIGNATURE))
 
 
 def random_profiles(rng: np.random.Generator, n: int, altitude_m: ArrayLike | None = None,
