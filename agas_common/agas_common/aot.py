@@ -26,7 +26,7 @@ import inspect
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ['build', 'load', 'module_name']
+__all__ = ['KERNELS', 'Kernel', 'build', 'load', 'module_name']
 
 
 def module_name(kernel: Callable[..., Any], signature: str, release_gil: bool = False) -> str:
@@ -105,3 +105,37 @@ def build(kernel: Callable[..., Any], signature: str, release_gil: bool = False)
     if not built:
         raise RuntimeError(f'numba.pycc wrote no module {name} in {directory}')
     return built[0]
+
+
+class Kernel:
+    """A loop and its ahead-of-time build: looked up once per process, built by setup.sh.
+
+    Every instance is listed in :data:`KERNELS` (``scripts/build_kernels.py`` builds them).
+
+    Args:
+        function: A module-level function numba can compile.
+        signature: numba signature of its build.
+        release_gil: The build releases the GIL while it runs (:func:`build`).
+    """
+
+    def __init__(self, function: Callable[..., Any], signature: str,
+                 release_gil: bool = False) -> None:
+        self.function = function
+        self.signature = signature
+        self.release_gil = release_gil
+        self._looked_up: list[Callable[..., Any] | None] = []
+        KERNELS.append(self)
+
+    def compiled(self) -> Callable[..., Any] | None:
+        """Return the build of the current source, or None (:func:`load`, once)."""
+        if not self._looked_up:
+            self._looked_up.append(load(self.function, self.signature, self.release_gil))
+        return self._looked_up[0]
+
+    def build(self) -> Path:
+        """Compile the loop into its package directory (:func:`build`)."""
+        return build(self.function, self.signature, self.release_gil)
+
+
+KERNELS: list[Kernel] = []
+"""Every :class:`Kernel` of the imported modules."""

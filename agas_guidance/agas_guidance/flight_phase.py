@@ -46,8 +46,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 import enum
 import math
-from typing import Any
 
+from agas_common import aot
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -317,23 +317,8 @@ PHASE_AOT_SIGNATURE = ('void(f8[:], f8[:,:], b1[:], f8[:,:], f8[:], f8[:], i8[:]
                        'f8[:,:], f8[:,:], f8[:], f8[:], f8[:], b1[:], b1[:], f8[:], f8[:])')
 """numba signature of the ahead-of-time build of ``_phase_kernel``."""
 
-_AOT: list[Any] = []
-
-
-def _phase_ahead_of_time() -> Any:
-    """Return the phase kernel built ahead of time, or None (looked up once per process)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_phase_kernel, PHASE_AOT_SIGNATURE))
-    return _AOT[0]
-
-
-def build_ahead_of_time() -> str:
-    """Compile the phase kernel ahead of time (``scripts/setup.sh``); return its path."""
-    from agas_common import aot
-
-    return str(aot.build(_phase_kernel, PHASE_AOT_SIGNATURE))
+PHASE_AHEAD_OF_TIME = aot.Kernel(_phase_kernel, PHASE_AOT_SIGNATURE)
+"""The phase step's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def phase_step(state: FlightPhaseState, t_s: ArrayLike, fix_enu_m: ArrayLike,
@@ -363,7 +348,7 @@ def phase_step(state: FlightPhaseState, t_s: ArrayLike, fix_enu_m: ArrayLike,
         raise ValueError(f'phase_step for {n} drops needs fix_enu_m ({n}, 3), valid ({n},) '
                          f'and {n} plans; got {fix.shape}, {ok.shape}, {plan.n_drops}')
     s = state.copy()
-    kernel = _phase_ahead_of_time()
+    kernel = PHASE_AHEAD_OF_TIME.compiled()
     if kernel is not None:
         with np.errstate(invalid='ignore'):
             ok = ok & np.isfinite(fix).all(axis=1) & np.isfinite(t)

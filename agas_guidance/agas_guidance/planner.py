@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import math
 from typing import Any, TYPE_CHECKING
 
+from agas_common import aot
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -243,7 +244,7 @@ class Plan:
         last = self._last_position
         if last is not None and last[0] == key:
             return last[1].copy()
-        kernel = _position_ahead_of_time()
+        kernel = POSITION_AHEAD_OF_TIME.compiled()
         if kernel is not None:
             position = np.empty((self.n_drops, 2))
             kernel(self.altitude_m, self.east_m, self.north_m, query, position)
@@ -480,23 +481,8 @@ def _position_kernel(altitude, east, north, query, position):  # type: ignore[no
 POSITION_AOT_SIGNATURE = 'void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:,:])'
 """numba signature of the ahead-of-time build of ``_position_kernel``."""
 
-_AOT: list[Any] = []
-
-
-def _position_ahead_of_time() -> Any:
-    """Return the position look-up built ahead of time, or None (looked up once)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_position_kernel, POSITION_AOT_SIGNATURE))
-    return _AOT[0]
-
-
-def build_ahead_of_time() -> str:
-    """Compile the position look-up ahead of time (``scripts/setup.sh``); return its path."""
-    from agas_common import aot
-
-    return str(aot.build(_position_kernel, POSITION_AOT_SIGNATURE))
+POSITION_AHEAD_OF_TIME = aot.Kernel(_position_kernel, POSITION_AOT_SIGNATURE)
+"""The plan position look-up's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def resample_trajectory(

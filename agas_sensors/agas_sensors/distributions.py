@@ -17,6 +17,7 @@ import math
 import sys
 from typing import Callable
 
+from agas_common import aot
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -41,23 +42,8 @@ def _erfc_loop(x, out):  # pragma: no cover - compiled
 ERFC_AOT_SIGNATURE = 'void(f8[:], f8[:])'
 """numba signature of the erfc loop's ahead-of-time build."""
 
-_AOT: list[Callable[..., None] | None] = []
-
-
-def _ahead_of_time() -> Callable[..., None] | None:
-    """Return the erfc loop's ahead-of-time build, or None (looked up once per process)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_erfc_loop, ERFC_AOT_SIGNATURE))
-    return _AOT[0]
-
-
-def build_ahead_of_time() -> str:
-    """Compile the erfc loop ahead of time (``scripts/setup.sh``); return its path."""
-    from agas_common import aot
-
-    return str(aot.build(_erfc_loop, ERFC_AOT_SIGNATURE))
+ERFC_AHEAD_OF_TIME = aot.Kernel(_erfc_loop, ERFC_AOT_SIGNATURE)
+"""The erfc loop's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def _compiled_erfc() -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
@@ -83,7 +69,7 @@ def standard_normal_cdf(x: ArrayLike, compiled: bool | None = None) -> NDArray[n
         ``Phi(x)`` in [0, 1], of the shape of ``x``.
     """
     scaled = np.asarray(x, dtype=np.float64) * _MINUS_SQRT_HALF
-    ahead = _ahead_of_time()
+    ahead = ERFC_AHEAD_OF_TIME.compiled()
     if compiled is None:
         compiled = ahead is not None or 'numba' in sys.modules
     if compiled and ahead is not None:

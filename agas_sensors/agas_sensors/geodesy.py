@@ -25,8 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import functools
 import math
-from typing import Callable
 
+from agas_common import aot
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -374,27 +374,11 @@ LOCAL_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8, i8, f8[:], f8[:], f8
 GEODETIC_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:], f8[:], f8[:,:])'
 """numba signature of the ahead-of-time build of ``_geodetic_to_local_kernel``."""
 
-_SIGNATURES = {'_local_to_geodetic_kernel': LOCAL_AOT_SIGNATURE,
-               '_geodetic_to_local_kernel': GEODETIC_AOT_SIGNATURE}
+LOCAL_AHEAD_OF_TIME = aot.Kernel(_local_to_geodetic_kernel, LOCAL_AOT_SIGNATURE)
+"""The ENU-to-geodetic loop's ahead-of-time build (:mod:`agas_common.aot`)."""
 
-_AOT: dict[str, Callable[..., None] | None] = {}
-
-
-def _ahead_of_time(kernel: Callable[..., None]) -> Callable[..., None] | None:
-    """Return a kernel's ahead-of-time build, or None (looked up once per process)."""
-    if kernel.__name__ not in _AOT:
-        from agas_common import aot
-
-        _AOT[kernel.__name__] = aot.load(kernel, _SIGNATURES[kernel.__name__])
-    return _AOT[kernel.__name__]
-
-
-def build_ahead_of_time() -> list[str]:
-    """Compile both kernels ahead of time (``scripts/setup.sh``); return their paths."""
-    from agas_common import aot
-
-    return [str(aot.build(_local_to_geodetic_kernel, LOCAL_AOT_SIGNATURE)),
-            str(aot.build(_geodetic_to_local_kernel, GEODETIC_AOT_SIGNATURE))]
+GEODETIC_AHEAD_OF_TIME = aot.Kernel(_geodetic_to_local_kernel, GEODETIC_AOT_SIGNATURE)
+"""The geodetic-to-ENU loop's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def geodetic_to_local_m(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
@@ -422,7 +406,7 @@ def geodetic_to_local_m(latitude_deg: ArrayLike, longitude_deg: ArrayLike,
     Raises:
         ValueError: if the origin is invalid.
     """
-    kernel = _ahead_of_time(_geodetic_to_local_kernel)
+    kernel = GEODETIC_AHEAD_OF_TIME.compiled()
     if kernel is not None:
         origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
         lat, lon, alt = np.broadcast_arrays(np.asarray(latitude_deg, dtype=np.float64),
@@ -471,7 +455,7 @@ def local_to_geodetic(pos_local_m: ArrayLike, origin_latitude_deg: float,
     shape = pos.shape[:-1]
     enu = pos.reshape(-1, 3).copy()
     lat, lon, alt = (np.full(enu.shape[0], np.nan) for _ in range(3))
-    kernel = _ahead_of_time(_local_to_geodetic_kernel)
+    kernel = LOCAL_AHEAD_OF_TIME.compiled()
     if kernel is not None:
         origin = GeoOrigin(origin_latitude_deg, origin_longitude_deg, origin_ellipsoid_height_m)
         kernel(np.ascontiguousarray(enu[:, 0]), np.ascontiguousarray(enu[:, 1]),

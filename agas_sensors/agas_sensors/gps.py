@@ -107,6 +107,7 @@ import functools
 import math
 from typing import Any, Callable
 
+from agas_common import aot
 from agas_common.units import FT_TO_M
 import numpy as np
 from numpy.typing import NDArray
@@ -414,7 +415,8 @@ def linear_filter(numerator: NDArray[np.float64], denominator: NDArray[np.float6
     if numerator.size != order + 1 or denominator[0] != 1.0 or order < 1:
         raise ValueError('linear_filter needs a monic denominator and a numerator of its '
                          f'length, got {numerator!r} / {denominator!r}')
-    if _ahead_of_time() is not None or x.shape[0] * x.shape[2] >= COMPILED_FILTER_MIN_SERIES:
+    if (FILTER_AHEAD_OF_TIME.compiled() is not None
+            or x.shape[0] * x.shape[2] >= COMPILED_FILTER_MIN_SERIES):
         y = np.empty_like(x, dtype=np.float64)
         initial = np.zeros((x.shape[0], order, x.shape[2])) if zi is None else zi
         _compiled_filter()(np.ascontiguousarray(numerator, dtype=np.float64),
@@ -450,29 +452,12 @@ FILTER_AOT_SIGNATURE = 'void(f8[:], f8[:], f8[:,:,:], f8[:,:,:], f8[:,:,:])'
 """numba signature of the filter loop's ahead-of-time build."""
 
 _FILTER_KERNEL: Callable[..., None] | None = None
-_AOT: list[Callable[..., None] | None] = []
-
-
-def _ahead_of_time() -> Callable[..., None] | None:
-    """Return the filter loop's ahead-of-time build, or None (looked up once per process)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_filter_kernel, FILTER_AOT_SIGNATURE))
-    return _AOT[0]
-
-
-def build_ahead_of_time() -> str:
-    """Compile the filter loop ahead of time (``scripts/setup.sh``); return its path."""
-    from agas_common import aot
-
-    return str(aot.build(_filter_kernel, FILTER_AOT_SIGNATURE))
 
 
 def _compiled_filter() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
     """Return the compiled filter loop: built ahead of time, else by numba (cached)."""
     global _FILTER_KERNEL
-    ahead = _ahead_of_time()
+    ahead = FILTER_AHEAD_OF_TIME.compiled()
     if ahead is not None:
         return ahead
     if _FILTER_KERNEL is None:
@@ -497,6 +482,10 @@ def _filter_kernel(b, a, x, zi, y):  # type: ignore[no-untyped-def]  # pragma: n
                     state[k] = state[k + 1] + xn * b[k + 1] - yn * a[k + 1]
                 state[order - 1] = xn * b[order] - yn * a[order]
                 y[i, n, c] = yn
+
+
+FILTER_AHEAD_OF_TIME = aot.Kernel(_filter_kernel, FILTER_AOT_SIGNATURE)
+"""The GPS filter loop's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def _validate_common(n_samples: int, sample_period_s: float) -> None:

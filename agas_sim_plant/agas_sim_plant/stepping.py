@@ -36,10 +36,11 @@ import threading
 import types
 from typing import Any, Callable
 
+from agas_common import aot
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['COMPILED_FROM_DROPS', 'advance_drops', 'build_ahead_of_time', 'use_compiled']
+__all__ = ['AHEAD_OF_TIME', 'COMPILED_FROM_DROPS', 'advance_drops', 'use_compiled']
 
 FloatArray = NDArray[np.float64]
 
@@ -62,7 +63,7 @@ def use_compiled(n_drops: int) -> bool:
     Always when the ahead-of-time build is there (:mod:`agas_common.aot`); otherwise once
     numba is loaded, or from :data:`COMPILED_FROM_DROPS` drops.
     """
-    return (_ahead_of_time() is not None or 'numba' in sys.modules
+    return (AHEAD_OF_TIME.compiled() is not None or 'numba' in sys.modules
             or n_drops >= COMPILED_FROM_DROPS)
 
 
@@ -70,21 +71,6 @@ AOT_SIGNATURE = ('void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:], f8[:], f8[:], f8
                  'f8[:], f8, f8[:], f8[:], f8[:], f8[:], f8, f8[:], f8[:], f8[:], f8, f8, f8, '
                  'f8, f8, i8, i8, f8[:,:,:], i8, b1[:], f8[:], i8[:])')
 """numba signature of the kernel's ahead-of-time build (the arguments of advance_drops)."""
-
-AOT_RELEASES_GIL = True
-"""The build releases the GIL while it runs (two threads step a study's drops at once)."""
-
-_AOT: list[Callable[..., None] | None] = []
-
-
-def _ahead_of_time() -> Callable[..., None] | None:
-    """Return the kernel's ahead-of-time build, or None (looked up once per process)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_advance_kernel, AOT_SIGNATURE, release_gil=AOT_RELEASES_GIL))
-    return _AOT[0]
-
 
 def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
     """Return the compiled kernel for the calling thread.
@@ -94,7 +80,7 @@ def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wra
     gets the parallel build (drops over the cores), every other thread the serial one.
     """
     global _PARALLEL, _SERIAL, prange
-    ahead = _ahead_of_time()
+    ahead = AHEAD_OF_TIME.compiled()
     if ahead is not None:
         return ahead
     main = threading.current_thread() is threading.main_thread()
@@ -132,13 +118,6 @@ def _split_drops(n_drops: int) -> bool:
 
 _CPUS = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else (
     os.cpu_count() or 1)
-
-
-def build_ahead_of_time() -> str:
-    """Compile the kernel ahead of time (``scripts/setup.sh``); return the module's path."""
-    from agas_common import aot
-
-    return str(aot.build(_advance_kernel, AOT_SIGNATURE, release_gil=AOT_RELEASES_GIL))
 
 
 def _serial_kernel() -> Callable[..., None]:
@@ -497,7 +476,7 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
         kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
                *scalars, row_base_k, *tables, trace_k, int(trace.shape[2]), landed_k,
                landing_k, drop_steps_k)
-    elif kernel is _AOT[0] and _split_drops(m):
+    elif kernel is AHEAD_OF_TIME.compiled() and _split_drops(m):
         # The build releases the GIL: the second half of the drops on a second thread.
         half = (m + 1) // 2
         other = threading.Thread(target=run, args=(slice(half, m),), name='agas-stepping')
@@ -515,3 +494,7 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
         if trace.size:
             trace[...] = trace_k
     return drop_steps, landed, landing_t_s
+
+
+AHEAD_OF_TIME = aot.Kernel(_advance_kernel, AOT_SIGNATURE, release_gil=True)
+"""The kernel's ahead-of-time build; it releases the GIL (two threads step a study's drops)."""

@@ -253,7 +253,7 @@ def test_compiled_phase_step_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -
     from agas_guidance.batch import plan_scenarios
     from agas_guidance.scenario import draw_scenario, drop_seeds
 
-    assert flight_phase._phase_ahead_of_time() is not None, (
+    assert flight_phase.PHASE_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current phase step: run scripts/setup.sh')
     n = 50
     plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(5, n)])
@@ -272,7 +272,7 @@ def test_compiled_phase_step_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -
         valid = rng.random(n) < 0.9
         compiled = phase_step(state, t, fix, valid, plan, params)
         with monkeypatch.context() as patch:
-            patch.setattr(flight_phase, '_AOT', [None])
+            patch.setattr(flight_phase.PHASE_AHEAD_OF_TIME, 'compiled', lambda: None)
             reference = phase_step(state, t, fix, valid, plan, params)
         for ours, theirs in zip(compiled, reference):
             for name, value in vars(ours).items():

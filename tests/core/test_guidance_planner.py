@@ -320,7 +320,7 @@ def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPa
     from agas_guidance.batch import plan_scenarios
     from agas_guidance.scenario import draw_scenario, drop_seeds
 
-    assert planner._position_ahead_of_time() is not None, (
+    assert planner.POSITION_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current plan look-up: run scripts/setup.sh')
     plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(3, 40)])
     rng = np.random.default_rng(4)
@@ -331,6 +331,6 @@ def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPa
         compiled = plan.position_at_altitude_en_m(query)
         object.__setattr__(plan, '_last_position', None)
         with monkeypatch.context() as patch:
-            patch.setattr(planner, '_AOT', [None])
+            patch.setattr(planner.POSITION_AHEAD_OF_TIME, 'compiled', lambda: None)
             assert_array_equal(compiled, plan.position_at_altitude_en_m(query))
         object.__setattr__(plan, '_last_position', None)

@@ -101,13 +101,13 @@ MODES = ['ahead-of-time', 'numba', 'interpreted']
 def _use_mode(monkeypatch: pytest.MonkeyPatch, mode: str) -> None:
     """Run the kernel ahead-of-time built, numba-compiled at run time, or interpreted."""
     if mode == 'numba':
-        monkeypatch.setattr(stepping, '_AOT', [None])
+        monkeypatch.setattr(stepping.AHEAD_OF_TIME, 'compiled', lambda: None)
     monkeypatch.setattr(stepping, 'use_compiled', lambda n_drops: mode != 'interpreted')
 
 
 def test_the_ahead_of_time_build_of_the_kernel_is_there() -> None:
     """setup.sh built the kernel of the current source (else studies start numba)."""
-    assert stepping._ahead_of_time() is not None, (
+    assert stepping.AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current stepping kernel: run scripts/setup.sh')
 
 

@@ -275,13 +275,13 @@ def test_one_profile_recursion_equals_the_vectorized_one_bit_for_bit(
     from agas_sim_plant.wind import generators
     from agas_sim_plant.wind.generators import _gauss_markov_along_altitude
 
-    assert generators._recursion_ahead_of_time() is not None, (
+    assert generators.RECURSION_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current wind recursion: run scripts/setup.sh')
     rng = np.random.default_rng(5)
     altitude_m = np.cumsum(rng.uniform(1.0, 60.0, 120))
     white = rng.standard_normal((10, altitude_m.size, 2))
     compiled = _gauss_markov_along_altitude(white, altitude_m, 300.0)
-    monkeypatch.setattr(generators, '_AOT', [None])
+    monkeypatch.setattr(generators.RECURSION_AHEAD_OF_TIME, 'compiled', lambda: None)
     batch = _gauss_markov_along_altitude(white, altitude_m, 300.0)
     assert_array_equal(compiled, batch)
     for i in range(white.shape[0]):

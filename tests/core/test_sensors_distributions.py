@@ -12,7 +12,7 @@ import scipy.special
 def compiled(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> bool:
     """Each way of evaluating erfc: per element, numba's ufunc, the ahead-of-time loop."""
     if request.param != 'ahead-of-time':
-        monkeypatch.setattr(distributions, '_AOT', [None])
+        monkeypatch.setattr(distributions.ERFC_AHEAD_OF_TIME, 'compiled', lambda: None)
     return bool(request.param != 'math.erfc')
 
 
@@ -37,10 +37,10 @@ def test_compiled_and_interpreted_paths_give_the_same_bits(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """Every path draws the same sensor noise: built ahead of time, numba, math.erfc."""
     x = np.random.default_rng(9).standard_normal((300, 190, 3)) * 2.0
-    assert distributions._ahead_of_time() is not None, (
+    assert distributions.ERFC_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current erfc loop: run scripts/setup.sh')
     ahead = standard_normal_cdf(x, compiled=True)
     per_element = standard_normal_cdf(x, compiled=False)
-    monkeypatch.setattr(distributions, '_AOT', [None])
+    monkeypatch.setattr(distributions.ERFC_AHEAD_OF_TIME, 'compiled', lambda: None)
     assert_array_equal(ahead, per_element)
     assert_array_equal(standard_normal_cdf(x, compiled=True), per_element)

@@ -147,9 +147,9 @@ def test_compiled_round_trip_is_the_numpy_one_to_the_bit(monkeypatch: pytest.Mon
     """
     from agas_sensors import geodesy
 
-    assert geodesy._ahead_of_time(geodesy._local_to_geodetic_kernel) is not None, (
+    assert geodesy.LOCAL_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current geodesy loops: run scripts/setup.sh')
-    assert geodesy._ahead_of_time(geodesy._geodetic_to_local_kernel) is not None
+    assert geodesy.GEODETIC_AHEAD_OF_TIME.compiled() is not None
     rng = np.random.default_rng(11)
     for origin in (GeoOrigin(), GeoOrigin(-45.0, 170.0, 10.0), GeoOrigin(89.99, 10.0, 0.0)):
         pos = np.column_stack([rng.uniform(-5e4, 5e4, 20000), rng.uniform(-5e4, 5e4, 20000),
@@ -159,8 +159,8 @@ def test_compiled_round_trip_is_the_numpy_one_to_the_bit(monkeypatch: pytest.Mon
         compiled = origin.local_to_geodetic(pos)
         back = origin.geodetic_to_local_m(*compiled)
         with monkeypatch.context() as patch:
-            patch.setattr(geodesy, '_AOT', {'_local_to_geodetic_kernel': None,
-                                            '_geodetic_to_local_kernel': None})
+            patch.setattr(geodesy.LOCAL_AHEAD_OF_TIME, 'compiled', lambda: None)
+            patch.setattr(geodesy.GEODETIC_AHEAD_OF_TIME, 'compiled', lambda: None)
             for ours, numpy_path in zip(compiled, origin.local_to_geodetic(pos)):
                 assert_array_equal(ours, numpy_path)
             assert_array_equal(back, origin.geodetic_to_local_m(*compiled))

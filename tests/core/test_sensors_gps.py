@@ -219,7 +219,7 @@ def test_linear_filter_equals_scipy_lfilter_bit_for_bit(order: str, mode: str,
     without that build), and numpy rows (a few series without it).
     """
     if mode != 'ahead-of-time':
-        monkeypatch.setattr(gps, '_AOT', [None])
+        monkeypatch.setattr(gps.FILTER_AHEAD_OF_TIME, 'compiled', lambda: None)
     drops = 6 if mode == 'numpy' else 30
     rng = np.random.default_rng(3)
     if order == 'sa_on':
@@ -287,5 +287,5 @@ def test_batch_length_mismatch_raises():
 
 def test_the_ahead_of_time_build_of_the_filter_is_there() -> None:
     """setup.sh built the filter loop of the current source (else studies start numba)."""
-    assert gps._ahead_of_time() is not None, (
+    assert gps.FILTER_AHEAD_OF_TIME.compiled() is not None, (
         'no ahead-of-time build of the current GPS filter loop: run scripts/setup.sh')

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Any
 
+from agas_common import aot
 from agas_sim_plant.wind.profiles import FloatArray, wind_enu_from_speed_direction, WindProfile
 import numpy as np
 from numpy.typing import ArrayLike
@@ -170,7 +170,7 @@ def _gauss_markov_along_altitude(white: FloatArray, altitude_m: FloatArray,
     phi = np.exp(-np.diff(altitude_m) / correlation_m)
     gain = np.sqrt(1.0 - phi * phi)
     out = np.empty_like(white)
-    kernel = _recursion_ahead_of_time()
+    kernel = RECURSION_AHEAD_OF_TIME.compiled()
     if kernel is not None:
         kernel(np.ascontiguousarray(white, dtype=np.float64), phi, gain, out)
         return out
@@ -213,23 +213,8 @@ def _recursion_kernel(white, phi, gain, out):  # type: ignore[no-untyped-def]  #
 RECURSION_AOT_SIGNATURE = 'void(f8[:,:,:], f8[:], f8[:], f8[:,:,:])'
 """numba signature of the ahead-of-time build of ``_recursion_kernel``."""
 
-_AOT: list[Any] = []
-
-
-def _recursion_ahead_of_time() -> Any:
-    """Return the recursion built ahead of time, or None (looked up once per process)."""
-    if not _AOT:
-        from agas_common import aot
-
-        _AOT.append(aot.load(_recursion_kernel, RECURSION_AOT_SIGNATURE))
-    return _AOT[0]
-
-
-def build_ahead_of_time() -> str:
-    """Compile the recursion ahead of time (``scripts/setup.sh``); return its path."""
-    from agas_common import aot
-
-    return str(aot.build(_recursion_kernel, RECURSION_AOT_SIGNATURE))
+RECURSION_AHEAD_OF_TIME = aot.Kernel(_recursion_kernel, RECURSION_AOT_SIGNATURE)
+"""The altitude recursion's ahead-of-time build (:mod:`agas_common.aot`)."""
 
 
 def random_profiles(rng: np.random.Generator, n: int, altitude_m: ArrayLike | None = None,
