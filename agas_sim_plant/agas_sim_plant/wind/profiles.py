@@ -15,11 +15,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 import functools
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['FloatArray', 'WindProfile', 'direction_from_deg_of', 'wind_enu_from_speed_direction']
+__all__ = ['FloatArray', 'LookupTables', 'WindProfile', 'direction_from_deg_of',
+           'wind_enu_from_speed_direction']
 
 FloatArray = NDArray[np.float64]
 
@@ -59,6 +61,27 @@ def direction_from_deg_of(wind_enu_m_s: ArrayLike) -> tuple[FloatArray, FloatArr
     direction = np.mod(np.degrees(np.arctan2(-east, -north)), 360.0)
     direction = np.where(direction >= 360.0, 0.0, direction)
     return speed, np.where(speed > 0.0, direction, 0.0)
+
+
+class LookupTables(NamedTuple):
+    """A :class:`WindProfile`'s look-up tables, the arrays flat by (drop, level).
+
+    Attributes:
+        east: Wind east at each level [m/s].
+        north: Wind north at each level [m/s].
+        east_slope: Slope of the segment from each level to the next, per metre (0 at
+            the top level, so a look-up clipped to the top returns the top value).
+        north_slope: As ``east_slope``, north.
+        inv_uniform_step_per_m: 1 / level spacing on a uniform grid, else 0.
+        row_base: Shape (N,): flat index of each drop's first level.
+    """
+
+    east: FloatArray
+    north: FloatArray
+    east_slope: FloatArray
+    north_slope: FloatArray
+    inv_uniform_step_per_m: float
+    row_base: NDArray[np.intp]
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,13 +128,10 @@ class WindProfile:
         object.__setattr__(self, 'wind_enu_m_s', wind)
 
     @functools.cached_property
-    def _tables(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float,
-                               NDArray[np.intp]]:
+    def tables(self) -> LookupTables:
         """Return the look-up tables, computed at the first look-up.
 
-        ``(east, north, east_slope, north_slope, inv_uniform_step_per_m, row_base)``, the
-        arrays flat by (drop, level). A drop's own profile in a study is only stacked, so
-        it never needs them.
+        A drop's own profile in a study is only stacked, so it never needs them.
         """
         altitude, wind = self.altitude_m, self.wind_enu_m_s
         step = np.diff(altitude)
@@ -127,32 +147,8 @@ class WindProfile:
         # multiplication instead of a binary search.
         uniform = altitude[0] + step[0] * np.arange(altitude.size)
         inv_uniform_step = 1.0 / step[0] if np.array_equal(uniform, altitude) else 0.0
-        return (east, north, east_slope.ravel(), north_slope.ravel(), inv_uniform_step,
-                altitude.size * np.arange(wind.shape[0]))
-
-    @property
-    def _east(self) -> FloatArray:
-        return self._tables[0]
-
-    @property
-    def _north(self) -> FloatArray:
-        return self._tables[1]
-
-    @property
-    def _east_slope(self) -> FloatArray:
-        return self._tables[2]
-
-    @property
-    def _north_slope(self) -> FloatArray:
-        return self._tables[3]
-
-    @property
-    def _inv_uniform_step_per_m(self) -> float:
-        return self._tables[4]
-
-    @property
-    def _row_base(self) -> NDArray[np.intp]:
-        return self._tables[5]
+        return LookupTables(east, north, east_slope.ravel(), north_slope.ravel(),
+                            inv_uniform_step, altitude.size * np.arange(wind.shape[0]))
 
     @property
     def n_drops(self) -> int:
@@ -185,7 +181,7 @@ class WindProfile:
             if self.n_drops == 1:
                 row_base: NDArray[np.intp] | int = 0
             elif h.shape == (self.n_drops,):
-                row_base = self._row_base
+                row_base = self.tables.row_base
             else:
                 raise ValueError(f'{h.size} altitudes for a profile with {self.n_drops} rows; '
                                  'pass rows= or one altitude per row')
@@ -205,19 +201,19 @@ class WindProfile:
             ``(east_m_s, north_m_s)``, each shape (M,).
 
         """
-        grid = self.altitude_m
+        grid, tables = self.altitude_m, self.tables
         clipped = np.minimum(np.maximum(h, grid[0]), grid[-1])
-        if self._inv_uniform_step_per_m:
+        if tables.inv_uniform_step_per_m:
             # clipped >= grid[0], so the cast is a floor; a node may round to
             # the level below, where the segment's line gives the same value.
-            level = ((clipped - grid[0]) * self._inv_uniform_step_per_m).astype(np.intp)
+            level = ((clipped - grid[0]) * tables.inv_uniform_step_per_m).astype(np.intp)
         else:
             level = np.searchsorted(grid, clipped, side='right') - 1
         level = np.minimum(level, grid.size - 2)
         offset_m = clipped - grid[level]
         flat = level + row_base
-        east = self._east[flat] + offset_m * self._east_slope[flat]
-        north = self._north[flat] + offset_m * self._north_slope[flat]
+        east = tables.east[flat] + offset_m * tables.east_slope[flat]
+        north = tables.north[flat] + offset_m * tables.north_slope[flat]
         return east, north
 
     def at(self, altitude_m: ArrayLike) -> FloatArray:
