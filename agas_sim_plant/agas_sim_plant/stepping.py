@@ -72,6 +72,7 @@ AOT_SIGNATURE = ('void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:], f8[:], f8[:], f8
                  'f8, f8, i8, i8, f8[:,:,:], i8, b1[:], f8[:], i8[:])')
 """numba signature of the kernel's ahead-of-time build (the arguments of advance_drops)."""
 
+
 def _compiled() -> Callable[..., None]:  # pragma: no cover - trivial import wrapper
     """Return the compiled kernel for the calling thread.
 
