@@ -529,6 +529,112 @@ def resample_trajectory(
     return t_grid, grid, east, north
 
 
+def _resample_kernel(flight, landing_t_s, target_en_m, dt_s, altitude_step_m, scratch, t_out, altitude_out, east_out, north_out, carp_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
+    """:func:`_resampled_flight` of one plant flight into one padded plan row; its size.
+
+    ``flight`` (K + 1, 3) is the plant's positions from release to touchdown, its times
+    ``i * dt_s`` and ``landing_t_s`` at the last; ``scratch`` (4, >= K + 1). The row
+    (``t_out`` ... ``north_out``) is written to its end, the ground point repeated after
+    the resampled points (as :func:`_plan_of_rows` pads); ``carp_out`` (2,) gets the CARP.
+    The operations of the numpy path in its order: the shift onto the target, the strictly
+    descending points kept, the altitude grid, and numpy's ``interp`` (``arr_interp`` of
+    numpy's ``compiled_base.c``: the bracketing point, found here by walking down with the
+    descending grid; its value at a node, else ``slope * (x - x_j) + y_j``, retried from
+    the other node if NaN).
+    """
+    k = flight.shape[0] - 1
+    carp_e = target_en_m[0] - flight[k, 0]
+    carp_n = target_en_m[1] - flight[k, 1]
+    # The points strictly below every earlier one, in ascending altitude (reversed).
+    kept = 0
+    lowest = math.inf
+    for i in range(k + 1):
+        altitude = flight[i, 2]
+        if altitude < lowest:
+            if i < k:
+                scratch[0, kept] = float(i) * dt_s
+                scratch[2, kept] = flight[i, 0] + carp_e
+                scratch[3, kept] = flight[i, 1] + carp_n
+            else:
+                scratch[0, kept] = landing_t_s
+                scratch[2, kept] = target_en_m[0]
+                scratch[3, kept] = target_en_m[1]
+            scratch[1, kept] = altitude
+            kept += 1
+            lowest = altitude
+    for i in range(kept // 2):
+        for row in range(4):
+            a = scratch[row, i]
+            scratch[row, i] = scratch[row, kept - 1 - i]
+            scratch[row, kept - 1 - i] = a
+    release = scratch[1, kept - 1]
+    count = int(math.ceil(release / altitude_step_m))
+    size = 1
+    altitude_out[0] = release
+    for level in range(count - 1, -1, -1):
+        grid = float(level) * altitude_step_m
+        if grid < release:
+            altitude_out[size] = grid
+            size += 1
+    top = kept - 1
+    below = top  # the grid descends: the bracketing point only moves down
+    for g in range(size):
+        x = altitude_out[g]
+        # arr_interp's index: xp[j] <= x < xp[j + 1]; -1 below xp[0], kept above the top.
+        if x < scratch[1, 0]:
+            j = -1
+        elif x > scratch[1, top]:
+            j = kept
+        else:
+            while scratch[1, below] > x:
+                below -= 1
+            j = below
+        for row in (0, 2, 3):
+            if j == -1:
+                value = scratch[row, 0]
+            elif j >= top:
+                value = scratch[row, top]
+            elif scratch[1, j] == x:
+                value = scratch[row, j]
+            else:
+                slope = ((scratch[row, j + 1] - scratch[row, j])
+                         / (scratch[1, j + 1] - scratch[1, j]))
+                value = slope * (x - scratch[1, j]) + scratch[row, j]
+                if math.isnan(value):
+                    value = slope * (x - scratch[1, j + 1]) + scratch[row, j + 1]
+                    if math.isnan(value) and scratch[row, j] == scratch[row, j + 1]:
+                        value = scratch[row, j]
+            if row == 0:
+                t_out[g] = value
+            elif row == 2:
+                east_out[g] = value
+            else:
+                north_out[g] = value
+    # The exact end points (release and touchdown), as the numpy path sets them.
+    t_out[0] = scratch[0, top]
+    east_out[0] = scratch[2, top]
+    north_out[0] = scratch[3, top]
+    t_out[size - 1] = scratch[0, 0]
+    east_out[size - 1] = scratch[2, 0]
+    north_out[size - 1] = scratch[3, 0]
+    for g in range(size, t_out.shape[0]):
+        t_out[g] = t_out[size - 1]
+        altitude_out[g] = altitude_out[size - 1]
+        east_out[g] = east_out[size - 1]
+        north_out[g] = north_out[size - 1]
+    carp_out[0] = carp_e
+    carp_out[1] = carp_n
+    return size
+
+
+RESAMPLE_AOT_SIGNATURE = ('i8(f8[:,:], f8, f8[:], f8, f8, f8[:,:], f8[:], f8[:], f8[:], f8[:], '
+                          'f8[:])')
+"""numba signature of the ahead-of-time build of ``_resample_kernel``."""
+
+RESAMPLE_AHEAD_OF_TIME = aot.Kernel(_resample_kernel, RESAMPLE_AOT_SIGNATURE)
+"""The plan resampling's ahead-of-time build (:mod:`agas_common.aot`)."""
+
+
 def make_plan(
     canopy: CanopyParams,
     forecast_wind: WindProfile,
@@ -694,6 +800,10 @@ def make_plans(
     # Each drop's positions at every step, from release to its touchdown sample.
     flights = plant.fly_to_ground(np.zeros((n, 4), dtype=np.bool_))
     landing_t_s = plant.state.landing_t_s
+    kernel = RESAMPLE_AHEAD_OF_TIME.compiled()
+    if kernel is not None:
+        return _compiled_plan(kernel, flights, landing_t_s, release, target, plant.dt_s,
+                              altitude_step_m)
     rows = []
     for i, flight in enumerate(flights):
         k = flight.shape[0] - 1  # the touchdown sample
@@ -701,6 +811,25 @@ def make_plans(
         t_s[k] = landing_t_s[i]
         rows.append(_resampled_flight(t_s, flight, target[i], altitude_step_m))
     return _plan_of_rows(rows, release, target)
+
+
+def _compiled_plan(kernel: Any, flights: Sequence[FloatArray], landing_t_s: FloatArray,
+                   release: FloatArray, target: FloatArray, dt_s: float,
+                   altitude_step_m: float) -> Plan:
+    """:func:`make_plans`' rows through the compiled resampling: the same plan, to the bit."""
+    n = len(flights)
+    # A row has the release height and at most ceil(release / step) grid heights below it.
+    width = int(np.ceil(release / altitude_step_m).max()) + 1
+    points = {name: np.empty((n, width)) for name in PLAN_POINT_NAMES_2D}
+    carp = np.empty((n, 2))
+    scratch = np.empty((4, max(flight.shape[0] for flight in flights)))
+    sizes = [kernel(flight, float(landing_t_s[i]), target[i], float(dt_s),
+                    float(altitude_step_m), scratch, points['t_s'][i], points['altitude_m'][i],
+                    points['east_m'][i], points['north_m'][i], carp[i])
+             for i, flight in enumerate(flights)]
+    used = max(sizes)  # the rows are padded to the longest, as _plan_of_rows pads them
+    return Plan(**{name: array[:, :used] for name, array in points.items()},
+                release_altitude_m=release, carp_en_m=carp, target_en_m=target)
 
 
 def make_staged_plans(

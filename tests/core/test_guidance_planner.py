@@ -334,3 +334,64 @@ def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPa
             patch.setattr(planner.POSITION_AHEAD_OF_TIME, 'compiled', lambda: None)
             assert_array_equal(compiled, plan.position_at_altitude_en_m(query))
         object.__setattr__(plan, '_last_position', None)
+
+
+def _synthetic_flight(rng: np.random.Generator, release_m: float, k: int) -> np.ndarray:
+    """Return a plant-like flight of k steps from ``release_m`` to exactly 0.
+
+    A wobbly descent whose first points do not descend (held, then up a little) and that
+    passes through some whole-metre heights exactly.
+    """
+    altitude = np.linspace(release_m, 0.0, k + 1) + rng.normal(0.0, 0.05, k + 1)
+    altitude[0] = release_m
+    altitude[1] = release_m  # a step at zero vertical speed
+    altitude[2] = release_m + 0.3  # and one up
+    altitude[5:10] = np.floor(altitude[5:10])  # whole metres: the grid hits flight nodes
+    altitude[-1] = 0.0
+    east = np.cumsum(rng.normal(1.0, 0.5, k + 1))
+    north = np.cumsum(rng.normal(-0.5, 0.5, k + 1))
+    return np.column_stack([east, north, altitude])
+
+
+@pytest.mark.parametrize('altitude_step_m', [1.0, 0.5, 0.3])
+def test_compiled_resampling_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch,
+                                              altitude_step_m: float) -> None:
+    """The resampling built ahead of time gives the numpy path's plans to the bit.
+
+    Plans of 40 study drops, and flights with what the plant's rarely have: points that do
+    not descend, grid heights that are flight points, a release height that is a whole
+    number of steps, steps that do not divide the release height.
+    """
+    from agas_guidance import planner
+    from agas_guidance.batch import plan_scenarios
+    from agas_guidance.scenario import draw_scenario, drop_seeds
+
+    kernel = planner.RESAMPLE_AHEAD_OF_TIME.compiled()
+    assert kernel is not None, (
+        'no ahead-of-time build of the current plan resampling: run scripts/setup.sh')
+    names = ('altitude_m', 't_s', 'east_m', 'north_m', 'release_altitude_m', 'carp_en_m',
+             'target_en_m')
+    if altitude_step_m == 1.0:
+        scenarios = [draw_scenario(s) for s in drop_seeds(3, 40)]
+        compiled = plan_scenarios(scenarios)
+        with monkeypatch.context() as patch:
+            patch.setattr(planner.RESAMPLE_AHEAD_OF_TIME, 'compiled', lambda: None)
+            numpy_plan = plan_scenarios(scenarios)
+        for name in names:
+            assert getattr(compiled, name).tobytes() == getattr(numpy_plan, name).tobytes()
+    rng = np.random.default_rng(8)
+    release = np.array([120.0, 87.35, 40.0, 300.9])
+    flights = [_synthetic_flight(rng, r, k) for r, k in zip(release, (400, 311, 97, 1200))]
+    dt_s = 0.05
+    landing = np.array([(f.shape[0] - 1.6) * dt_s for f in flights])
+    target = rng.normal(0.0, 20.0, (4, 2))
+    got = planner._compiled_plan(kernel, flights, landing, release, target, dt_s,
+                                 altitude_step_m)
+    rows = []
+    for i, flight in enumerate(flights):
+        t_s = np.arange(flight.shape[0], dtype=np.float64) * dt_s
+        t_s[-1] = landing[i]
+        rows.append(planner._resampled_flight(t_s, flight, target[i], altitude_step_m))
+    want = planner._plan_of_rows(rows, release, target)
+    for name in names:
+        assert getattr(got, name).tobytes() == getattr(want, name).tobytes(), name
