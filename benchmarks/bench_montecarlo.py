@@ -6,7 +6,9 @@ plots included, <= 2.5 s wall. Prints, with wall and CPU time (a loaded machine 
 the wall time, much less the CPU time) and the load average:
 
 * the study's stages in this process, after one warm-up run (imports and numba's cached
-  machine code loaded), and the drawing of the scenarios;
+  machine code loaded), and the drawing of the scenarios; then the study as `agas
+  montecarlo` runs it (``simulate_with_baseline``: the uncontrolled flight on a second
+  thread while the law's flies), the goal's figure;
 * one drop at a time (``--single`` of them), against their rows of the batch;
 * the whole command as a child process (``python -m agas_tools.cli montecarlo ...
   --no-progress``), wall and the child's user + system CPU.
@@ -26,7 +28,7 @@ import tempfile
 import time
 from typing import Any, Callable
 
-from agas_guidance.batch import plan_scenarios, simulate_drops
+from agas_guidance.batch import plan_scenarios, simulate_drops, simulate_with_baseline
 from agas_guidance.scenario import draw_scenario, drop_seeds
 import numpy as np
 
@@ -63,7 +65,9 @@ def main() -> None:
     result, fly_w, fly_c = _timed(simulate_drops, scenarios, plan=plan, record_tracks=12)
     _, free_w, free_c = _timed(simulate_drops, scenarios, controller='none', plan=plan,
                                record_tracks=12)
-    study_w, study_c = plan_w + fly_w + free_w, plan_c + fly_c + free_c
+    # The study as `agas montecarlo` runs it: the plans, then both flights at once.
+    _, study_w, study_c = _timed(lambda: simulate_with_baseline(
+        scenarios, plan=plan_scenarios(scenarios), record_tracks=12))
 
     t0 = time.perf_counter()
     singles = [simulate_drops([s]) for s in scenarios[:args.single]]
@@ -86,8 +90,11 @@ def main() -> None:
     print(f'  plans                   {plan_w:6.2f} / {plan_c:5.2f}')
     print(f'  controlled flights      {fly_w:6.2f} / {fly_c:5.2f}')
     print(f'  uncontrolled flights    {free_w:6.2f} / {free_c:5.2f}')
-    print(f'  study (the three)       {study_w:6.2f} / {study_c:5.2f}   '
-          f'{1e3 * study_w / args.runs:.2f} ms per drop')
+    print(f'  the three in turn       {plan_w + fly_w + free_w:6.2f} / '
+          f'{plan_c + fly_c + free_c:5.2f}')
+    print(f'  study                   {study_w:6.2f} / {study_c:5.2f}   '
+          f'{1e3 * study_w / args.runs:.2f} ms per drop (the plans, then both flights at once '
+          'as `agas montecarlo` flies them)')
     print(f'  whole command           {command_w:6.2f} / {command_c:5.2f}  (`agas montecarlo '
           f'--runs {args.runs} --seed 1 --out DIR --no-progress`, plots included)')
     print(f'one drop at a time ({args.single} timed): {t_single:.3f} s per drop -> '

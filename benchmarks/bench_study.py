@@ -4,7 +4,9 @@ Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 600 drops, `agas drop` <= 0.5 s wall as a whole process. Prints, in one run:
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs
-  in one process after one warm-up run (imports and numba's cached machine code loaded);
+  in one process after one warm-up run (imports and numba's cached machine code loaded),
+  and the study as `agas montecarlo` runs it (the plans, then the two flights, at the same
+  time where the revision has ``simulate_with_baseline``): the goal's figure;
 * whole processes, median of 3, wall and CPU (user + system) time: `agas montecarlo --runs
   600 --seed 1 --out DIR --no-progress` (goal <= 2.5 s wall, plots included) and `agas drop
   --seed 5` (as `python -m agas_tools.cli ...`);
@@ -45,12 +47,17 @@ try:
     from agas_guidance.batch import simulate_drops as fly
 except ImportError:  # a revision before the rename
     from agas_guidance.batch import fly
+try:
+    from agas_guidance.batch import simulate_with_baseline
+except ImportError:  # a revision that flew the two one after the other
+    simulate_with_baseline = None
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.scenario import draw_scenario, drop_seeds
 
 runs, repeat = int(sys.argv[1]), int(sys.argv[2])
 scenarios = [draw_scenario(s) for s in drop_seeds(1, runs)]
-times = {'plans': [], 'controlled': [], 'uncontrolled': []}
+times = {'plans': [], 'controlled': [], 'uncontrolled': [], 'study': []}
+same = True
 for rep in range(repeat + 1):  # the first run warms up
     t0, c0 = time.perf_counter(), time.process_time()
     plan = plan_scenarios(scenarios)
@@ -59,10 +66,25 @@ for rep in range(repeat + 1):  # the first run warms up
     t2, c2 = time.perf_counter(), time.process_time()
     uncontrolled = fly(scenarios, controller='none', plan=plan, record_tracks=12)
     t3, c3 = time.perf_counter(), time.process_time()
+    # The study as `agas montecarlo` runs it: the plans, then both flights (at once when
+    # the revision has simulate_with_baseline).
+    t4, c4 = time.perf_counter(), time.process_time()
+    plan = plan_scenarios(scenarios)
+    if simulate_with_baseline is not None:
+        flights = simulate_with_baseline(scenarios, plan=plan, record_tracks=12)
+        pair = (flights.controlled, flights.uncontrolled)
+    else:
+        pair = (fly(scenarios, plan=plan, record_tracks=12),
+                fly(scenarios, controller='none', plan=plan, record_tracks=12))
+    t5, c5 = time.perf_counter(), time.process_time()
+    same = same and all(np.array_equal(a.landing_en_m, b.landing_en_m)
+                        and np.array_equal(a.inputs_used, b.inputs_used)
+                        for a, b in zip(pair, (controlled, uncontrolled)))
     if rep:
         times['plans'].append((t1 - t0, c1 - c0))
         times['controlled'].append((t2 - t1, c2 - c1))
         times['uncontrolled'].append((t3 - t2, c3 - c2))
+        times['study'].append((t5 - t4, c5 - c4))
 enforced = fly(scenarios, plan=plan, guidance=GuidanceParams(enforce_budget=True))
 digest = hashlib.sha256()
 for result in (controlled, enforced, uncontrolled):
@@ -71,7 +93,7 @@ for result in (controlled, enforced, uncontrolled):
 print(json.dumps({
     'stages': {k: [statistics.median(w for w, _ in v), statistics.median(c for _, c in v)]
                for k, v in times.items()},
-    'digest': digest.hexdigest(),
+    'digest': digest.hexdigest(), 'study_same': same,
 }))
 """
 
@@ -138,18 +160,17 @@ def main() -> None:
     print(f'\n{args.runs} drops, seed 1, paper law; stage times median of {args.repeat} '
           '(wall s / CPU s)')
     print(f'{"stage":<14}{"old":>16}{"new":>16}{"speed-up (CPU)":>16}')
-    total = {'old': [0.0, 0.0], 'new': [0.0, 0.0]}
     for stage in ('plans', 'controlled', 'uncontrolled'):
         o, n = old['stages'][stage], new['stages'][stage]
-        for key, value in (('old', o), ('new', n)):
-            total[key][0] += value[0]
-            total[key][1] += value[1]
         print(f'{stage:<14}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
               f'{o[1] / n[1]:>14.1f}x')
-    o, n = total['old'], total['new']
-    print(f'{"study total":<14}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
+    o, n = old['stages']['study'], new['stages']['study']
+    print(f'{"study":<14}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
           f'{o[1] / n[1]:>14.1f}x   goal <= 1.0 s: '
           f'{"met" if n[0] <= 1.0 else "NOT met"} (wall)')
+    print('  (study: the plans and both flights as `agas montecarlo` runs them, the '
+          'uncontrolled flight on a second thread where the revision does that; the same '
+          f'landings as the stages: old {old["study_same"]}, new {new["study_same"]})')
     print('\nwhole process, median of 3 (wall s / CPU s)')
     print(f'{"command":<36}{"old":>16}{"new":>16}{"speed-up (CPU)":>16}')
     for label, key in ((f'agas montecarlo --runs {args.runs} --seed 1', 'montecarlo'),

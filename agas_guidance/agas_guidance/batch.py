@@ -22,7 +22,10 @@ line), so it is GUIDING from its first fix; touchdown is detected from the fixes
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+import threading
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 from agas_common.units import NS_PER_S, whole_steps
@@ -36,6 +39,7 @@ from agas_guidance.scenario import DropScenario, ScenarioConfig
 from agas_sensors.emulation import CompassEmulator, GpsEmulator, heading_via_quaternion_deg
 from agas_sensors.geodesy import GeoOrigin
 from agas_sim_plant.plant import Plant
+from agas_sim_plant.stepping import spare_core
 from agas_sim_plant.wind import WindProfile
 import numpy as np
 from numpy.typing import NDArray
@@ -340,3 +344,97 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
         inputs_used=control.state.inputs_used.copy(), flight_time_s=final.landing_t_s.copy(),
         carp_en_m=plan.carp_en_m.copy(), release_enu_m=release_enu_m, tracks=tracks,
         law_params=dict(control.law_values), law_version=law_version(control.law_name))
+
+
+StageProgress = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``: drops done of a stage ('controlled', 'uncontrolled')."""
+
+
+@dataclass(frozen=True)
+class StudyFlights:
+    """The two flights of a study's drops (:func:`simulate_with_baseline`).
+
+    Attributes:
+        controlled: with the law; None for the law 'none'.
+        uncontrolled: no riser released (the baseline); None if not asked for.
+        wall_s: wall time of each flight, s (``'controlled'``, ``'uncontrolled'``); they
+            overlap when the flights ran at the same time.
+        overlapped: whether they did.
+    """
+
+    controlled: BatchResult | None
+    uncontrolled: BatchResult | None
+    wall_s: dict[str, float]
+    overlapped: bool
+
+
+class _Cancelled(Exception):
+    """Raised in the baseline's thread when the controlled flight failed."""
+
+
+def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper',
+                           law_params: Mapping[str, Any] | None = None,
+                           guidance: GuidanceParams = GuidanceParams(),
+                           plan: Plan | None = None, record_tracks: int = 0,
+                           models: ModelParams = ModelParams(),
+                           progress: StageProgress | None = None,
+                           baseline: bool = True, overlap: bool | None = None
+                           ) -> StudyFlights:
+    """Fly the scenarios with ``law`` and uncontrolled, the study's two flights of them.
+
+    Without ``baseline`` only the law's flight (the law 'none' is always flown).
+
+    Both are :func:`simulate_drops` of the same drops and plans (made here if not given),
+    so each is the same numbers as its own call. They share nothing that either writes,
+    and the uncontrolled flight is almost all plant kernel, which runs without the GIL:
+    with ``overlap`` (default: on the main thread of a machine with two cores or more,
+    ``agas_sim_plant.stepping.spare_core``) it flies on a second thread while the law's
+    flight runs here, on the core that flight leaves idle while it decides. If the law's
+    flight fails, the other stops at its next plant call and the error is raised.
+
+    ``progress(stage, done, total)`` gets the landed drops of each flight (from the
+    second thread too).
+    """
+    plan = plan if plan is not None else plan_scenarios(scenarios, models)
+    wall_s: dict[str, float] = {}
+    cancel = threading.Event()
+
+    def stage(name: str) -> ProgressCallback | None:
+        def report(done: int, total: int) -> None:
+            if cancel.is_set():
+                raise _Cancelled
+            if progress is not None:
+                progress(name, done, total)
+        return report
+
+    def free() -> BatchResult:
+        t0 = time.perf_counter()
+        result = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plan,
+                                record_tracks=record_tracks, progress=stage('uncontrolled'),
+                                models=models)
+        wall_s['uncontrolled'] = time.perf_counter() - t0
+        return result
+
+    def controlled() -> BatchResult:
+        t0 = time.perf_counter()
+        result = simulate_drops(scenarios, law=law, law_params=law_params, guidance=guidance,
+                                plan=plan, record_tracks=record_tracks,
+                                progress=stage('controlled'), models=models)
+        wall_s['controlled'] = time.perf_counter() - t0
+        return result
+
+    if law == 'none':
+        return StudyFlights(None, free(), wall_s, False)
+    if not baseline:
+        return StudyFlights(controlled(), None, wall_s, False)
+    if not (spare_core() if overlap is None else overlap):
+        first = controlled()
+        return StudyFlights(first, free(), wall_s, False)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix='agas-baseline') as pool:
+        second = pool.submit(free)
+        try:
+            first = controlled()
+        except BaseException:
+            cancel.set()
+            raise
+        return StudyFlights(first, second.result(), wall_s, True)

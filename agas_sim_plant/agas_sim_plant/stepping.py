@@ -40,7 +40,8 @@ from agas_common import aot
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['AHEAD_OF_TIME', 'COMPILED_FROM_DROPS', 'advance_drops', 'use_compiled']
+__all__ = ['AHEAD_OF_TIME', 'COMPILED_FROM_DROPS', 'advance_drops', 'spare_core',
+           'use_compiled']
 
 FloatArray = NDArray[np.float64]
 
@@ -111,10 +112,18 @@ drops of a 20-step call take about 0.1 ms (judgment).
 """
 
 
+def spare_core() -> bool:
+    """Whether work started here may take a second thread of its own.
+
+    On the main thread of a machine with two cores or more; not on any other thread (a
+    Dask worker's task threads share their machine already).
+    """
+    return _CPUS >= 2 and threading.current_thread() is threading.main_thread()
+
+
 def _split_drops(n_drops: int) -> bool:
     """Whether a compiled call of ``n_drops`` drops splits them over two threads."""
-    return (n_drops >= SPLIT_FROM_DROPS and _CPUS >= 2
-            and threading.current_thread() is threading.main_thread())
+    return n_drops >= SPLIT_FROM_DROPS and spare_core()
 
 
 _CPUS = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else (

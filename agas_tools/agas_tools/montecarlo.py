@@ -1,7 +1,8 @@
 """Monte Carlo accuracy studies: many drops, their statistics, files and plots.
 
-The flying is :func:`agas_guidance.batch.simulate_drops` (vectorized, all drops together); this
-module adds what a study needs around it: seeds, the uncontrolled baseline, the summary
+The flying is :func:`agas_guidance.batch.simulate_with_baseline` (vectorized, all drops
+together, the law's flight and the uncontrolled baseline); this module adds what a study
+needs around it: seeds, the summary
 (CEP = median radial miss, as the paper defines it), one CSV row per drop, and plots.
 """
 
@@ -14,7 +15,7 @@ from pathlib import Path
 import time
 from typing import Any, Callable, Mapping
 
-from agas_guidance.batch import BatchResult, plan_scenarios, simulate_drops
+from agas_guidance.batch import BatchResult, plan_scenarios, simulate_with_baseline
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import draw_scenario, drop_seeds, DropScenario, ScenarioConfig
@@ -99,19 +100,11 @@ def run_study(runs: int, master_seed: int, controller: str = 'paper',
     if progress is not None:
         progress('planning', runs, runs)
 
-    def stage(name: str) -> Callable[[int, int], None] | None:
-        if progress is None:
-            return None
-        return lambda done, total: progress(name, done, total)
-
-    controlled = None
-    if controller != 'none':
-        controlled = simulate_drops(scenarios, law=controller, law_params=law_params,
-                                    guidance=guidance, plan=plan, record_tracks=record_tracks,
-                                    progress=stage('controlled'), models=models)
-    uncontrolled = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plan,
-                                  record_tracks=record_tracks, progress=stage('uncontrolled'),
-                                  models=models)
+    flights = simulate_with_baseline(scenarios, law=controller, law_params=law_params,
+                                     guidance=guidance, plan=plan, record_tracks=record_tracks,
+                                     models=models, progress=progress)
+    controlled, uncontrolled = flights.controlled, flights.uncontrolled
+    assert uncontrolled is not None  # the baseline is always flown here
     return StudyResult(master_seed, scenarios, controlled, uncontrolled,
                        time.perf_counter() - t0, effective.to_dict())
 

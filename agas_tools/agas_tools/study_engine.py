@@ -110,7 +110,7 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
 
     ``progress(stage, done, total)`` is told the drops of this chunk done per stage.
     """
-    from agas_guidance.batch import plan_scenarios, simulate_drops
+    from agas_guidance.batch import plan_scenarios, simulate_with_baseline
     from agas_guidance.scenario import draw_scenario
 
     n = stop - start
@@ -123,23 +123,16 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
     if progress is not None:
         progress('planning', n, n)
     tracks = max(0, min(spec.record_tracks, stop) - start)
-    controlled = None
-    if spec.law != 'none':
-        t0 = time.perf_counter()
-        controlled = simulate_drops(scenarios, law=spec.law, law_params=spec.law_params,
-                                    guidance=spec.guidance, plan=plan, record_tracks=tracks,
-                                    models=spec.models)
-        times['controlled'] = time.perf_counter() - t0
-        if progress is not None:
-            progress('controlled', n, n)
-    uncontrolled = None
-    if spec.baseline or controlled is None:
-        t0 = time.perf_counter()
-        uncontrolled = simulate_drops(scenarios, controller='none', guidance=spec.guidance,
-                                      plan=plan, record_tracks=tracks, models=spec.models)
-        times['uncontrolled'] = time.perf_counter() - t0
-        if progress is not None:
-            progress('uncontrolled', n, n)
+    # On a Dask worker's task thread the two flights run one after the other.
+    flights = simulate_with_baseline(
+        scenarios, law=spec.law, law_params=spec.law_params, guidance=spec.guidance,
+        plan=plan, record_tracks=tracks, models=spec.models, baseline=spec.baseline)
+    times.update(flights.wall_s)
+    controlled, uncontrolled = flights.controlled, flights.uncontrolled
+    if progress is not None:
+        for stage in ('controlled', 'uncontrolled'):
+            if stage in flights.wall_s:
+                progress(stage, n, n)
     base = controlled or uncontrolled
     assert base is not None
     free = uncontrolled if uncontrolled is not None else None

@@ -98,3 +98,59 @@ def test_bad_inputs_give_clear_errors(tmp_path, capsys):
     assert agas(['drop', '--seed', '-4']) == 2
     with pytest.raises(ValueError, match='release_altitude'):
         ScenarioConfig(release_altitude_min_m=2000.0, release_altitude_max_m=1000.0)
+
+
+def _flight_bytes(result):
+    """Every number of a flight: landings, inputs, times and the recorded tracks."""
+    parts = [result.landing_en_m, result.inputs_used, result.flight_time_s]
+    parts += [track[name] for track in result.tracks for name in sorted(track)]
+    return [np.asarray(part).tobytes() for part in parts]
+
+
+def test_the_baseline_flown_beside_the_law_is_the_same_numbers():
+    """The study's uncontrolled flight on a second thread changes no number of either flight.
+
+    80 drops: enough for the plant kernel to split them over two threads as well.
+    """
+    from agas_guidance.batch import plan_scenarios, simulate_with_baseline
+
+    scenarios = [draw_scenario(s) for s in drop_seeds(6, 80)]
+    plan = plan_scenarios(scenarios)
+    together = simulate_with_baseline(scenarios, plan=plan, record_tracks=3, overlap=True)
+    apart = simulate_with_baseline(scenarios, plan=plan, record_tracks=3, overlap=False)
+    assert together.overlapped and not apart.overlapped
+    alone = (simulate_drops(scenarios, plan=plan, record_tracks=3),
+             simulate_drops(scenarios, controller='none', plan=plan, record_tracks=3))
+    for flights in (together, apart):
+        assert _flight_bytes(flights.controlled) == _flight_bytes(alone[0])
+        assert _flight_bytes(flights.uncontrolled) == _flight_bytes(alone[1])
+    assert set(together.wall_s) == {'controlled', 'uncontrolled'}
+
+
+def test_a_failing_law_flight_stops_the_baseline_and_raises(monkeypatch):
+    """The law's flight fails: its error is raised, the baseline stops, no thread is left."""
+    import threading
+
+    from agas_guidance.batch import simulate_with_baseline
+    from agas_guidance.controller import GuidanceController
+
+    failed = threading.Event()
+
+    def fail(*args, **kwargs):
+        failed.set()
+        raise RuntimeError('law failed')
+
+    reports = []
+
+    def progress(stage, done, total):
+        reports.append((stage, done, total))
+        if stage == 'uncontrolled':  # hold the baseline until the law's flight has failed
+            assert failed.wait(timeout=120.0)
+
+    monkeypatch.setattr(GuidanceController, 'decide_enu', fail)
+    scenarios = [draw_scenario(s) for s in drop_seeds(6, 20)]
+    with pytest.raises(RuntimeError, match='law failed'):
+        simulate_with_baseline(scenarios, progress=progress, overlap=True)
+    baseline = [done for stage, done, total in reports if stage == 'uncontrolled']
+    assert baseline and max(baseline) < len(scenarios), 'the baseline flew to the end'
+    assert not [t for t in threading.enumerate() if t.name.startswith('agas-baseline')]
