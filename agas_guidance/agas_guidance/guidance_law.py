@@ -32,6 +32,7 @@ import enum
 import math
 from typing import Any
 
+from agas_common import aot
 from agas_common.units import FT_TO_M
 from agas_sim_plant.actuators import GAS_BUDGET_INPUTS, RISER_NAMES
 import numpy as np
@@ -281,6 +282,132 @@ def _grant_new_releases(
     return new & (rank < remaining[:, None])
 
 
+def _law_kernel(fix, heading, ok_in, planned, release_altitude_m, constants, modes, was_on, previous, used, control_on, command, inputs_used, mode, inputs_remaining, error_en_m, error_m, cone_m, planned_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
+    """:func:`guidance_step` drop by drop, after its validity and plan look-up, into the outputs.
+
+    The numpy path's operations in its order: the error and eq. (1) (``np.mod``, ``np.radians``
+    as ``h * (pi / 180)``, the C library's sine, cosine and hypot), the cone, the hysteresis,
+    eq. (2) and the budget's grant (numpy's stable argsort of the priorities as a count of
+    the riser's predecessors).
+    """
+    top_m, ground_m, deadband_m, threshold = constants[0], constants[1], constants[2], constants[3]
+    budget = int(constants[4])
+    enforce = constants[5] != 0.0
+    tracking, drifting, out_of_gas, no_fix = modes[0], modes[1], modes[2], modes[3]
+    for i in range(ok_in.size):
+        ok = ok_in[i]
+        altitude = fix[i, 2] if ok else 0.0
+        east = (fix[i, 0] if ok else 0.0) - planned[i, 0]
+        north = (fix[i, 1] if ok else 0.0) - planned[i, 1]
+        distance = math.hypot(east, north)
+        angle = ((heading[i] if ok else 0.0) % 360.0) * (math.pi / 180.0)
+        sin_h = math.sin(angle)
+        cos_h = math.cos(angle)
+        body_x = east * sin_h + north * cos_h
+        body_y = east * cos_h - north * sin_h
+        ok = (ok and math.isfinite(distance) and math.isfinite(body_x)
+              and math.isfinite(body_y))
+        release = release_altitude_m[i]
+        if release > 0.0:
+            fraction = altitude / release
+        else:
+            fraction = 1.0 if altitude > 0.0 else 0.0
+        if math.isnan(altitude) or math.isnan(release):
+            fraction = math.nan
+        if fraction < 0.0:
+            fraction = 0.0
+        if fraction > 1.0:
+            fraction = 1.0
+        cone = ground_m + (top_m - ground_m) * fraction
+        # Hysteresis (Fig. 6).
+        on = was_on[i]
+        if ok:
+            on = not (distance <= deadband_m) if was_on[i] else distance > cone
+        # Eq. (2) on P_b / |P_b|.
+        scale = max(abs(body_x), abs(body_y))
+        if math.isnan(body_x) or math.isnan(body_y):
+            scale = math.nan
+        usable = math.isfinite(scale) and scale > 0.0
+        unit_x = body_x / (scale if usable else 1.0)
+        unit_y = body_y / (scale if usable else 1.0)
+        length = math.hypot(unit_x, unit_y)
+        if length != 0.0:  # else 0 / 0: NaN in numpy, zeroed below (and no ZeroDivisionError)
+            unit_x = unit_x / length
+            unit_y = unit_y / length
+        else:
+            unit_x = unit_y = math.nan
+        if not (usable and math.isfinite(unit_x)):
+            unit_x = 0.0
+        if not (usable and math.isfinite(unit_y)):
+            unit_y = 0.0
+        acting = on and ok
+        wanted0 = acting and unit_x > threshold
+        wanted1 = acting and unit_y > threshold
+        wanted2 = acting and unit_x < -threshold
+        wanted3 = acting and unit_y < -threshold
+        refused = False
+        command[i, 0] = wanted0
+        command[i, 1] = wanted1
+        command[i, 2] = wanted2
+        command[i, 3] = wanted3
+        if enforce:
+            # _grant_new_releases: a new release is granted if fewer than the remaining
+            # inputs come before it (larger priority first, then riser order).
+            remaining = budget - used[i]
+            if remaining < 0:
+                remaining = 0
+            granted = 0  # bit r: riser r's new release granted
+            for r in range(4):
+                if command[i, r] and not previous[i, r]:
+                    key = -(abs(unit_x) if r % 2 == 0 else abs(unit_y))
+                    rank = 0
+                    for q in range(4):
+                        if command[i, q] and not previous[i, q]:
+                            other = -(abs(unit_x) if q % 2 == 0 else abs(unit_y))
+                            if other < key or (other == key and q < r):
+                                rank += 1
+                    if rank < remaining:
+                        granted |= 1 << r
+                    else:
+                        refused = True
+            for r in range(4):
+                command[i, r] = command[i, r] and (previous[i, r] or (granted >> r) & 1 == 1)
+        count = used[i]
+        for r in range(4):
+            if command[i, r] and not previous[i, r]:
+                count += 1
+        control_on[i] = on
+        inputs_used[i] = count
+        now = tracking if on else drifting
+        if refused:
+            now = out_of_gas
+        if not ok:
+            now = no_fix
+        mode[i] = now
+        if enforce:
+            left = budget - count
+            inputs_remaining[i] = left if left > 0 else 0
+        else:
+            inputs_remaining[i] = -1
+        error_en_m[i, 0] = east if ok else math.nan
+        error_en_m[i, 1] = north if ok else math.nan
+        error_m[i] = distance if ok else math.nan
+        cone_m[i] = cone if ok else math.nan
+        planned_out[i, 0] = planned[i, 0] if ok else math.nan
+        planned_out[i, 1] = planned[i, 1] if ok else math.nan
+
+
+LAW_AOT_SIGNATURE = ('void(f8[:,:], f8[:], b1[:], f8[:,:], f8[:], f8[:], i8[:], b1[:], b1[:,:], '
+                     'i8[:], b1[:], b1[:,:], i8[:], i8[:], i8[:], f8[:,:], f8[:], f8[:], f8[:,:])')
+"""numba signature of the ahead-of-time build of ``_law_kernel``."""
+
+LAW_AHEAD_OF_TIME = aot.Kernel(_law_kernel, LAW_AOT_SIGNATURE)
+"""The paper law's ahead-of-time build (:mod:`agas_common.aot`)."""
+
+_MODES = np.array([GuidanceMode.TRACKING, GuidanceMode.DRIFTING, GuidanceMode.OUT_OF_GAS,
+                   GuidanceMode.NO_FIX], dtype=np.int64)
+
+
 def guidance_step(
     state: GuidanceState,
     fix_enu_m: ArrayLike,
@@ -323,6 +450,9 @@ def guidance_step(
         )
     if plan.n_drops != n:
         raise ValueError(f'plan has {plan.n_drops} drops, state has {n}')
+    kernel = LAW_AHEAD_OF_TIME.compiled()
+    if kernel is not None:
+        return _compiled_step(kernel, state, fix, heading, ok, plan, params)
 
     with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
         ok = ok & np.isfinite(fix).all(axis=1) & np.isfinite(heading)
@@ -380,3 +510,36 @@ def guidance_step(
         control_on=control_on, released=command, inputs_used=inputs_used
     )
     return new_state, decision
+
+
+def _compiled_step(kernel: Any, state: GuidanceState, fix: FloatArray, heading: FloatArray,
+                   ok: BoolArray, plan: Plan, params: GuidanceParams
+                   ) -> tuple[GuidanceState, GuidanceDecision]:
+    """:func:`guidance_step` through its ahead-of-time build: the same numbers, to the bit."""
+    n = state.n_drops
+    ok = ok & np.isfinite(fix).all(axis=1) & np.isfinite(heading)
+    planned = plan.position_at_altitude_en_m(np.where(ok, fix[:, 2], 0.0))
+    constants = np.array([params.top_radius_m, params.ground_radius_m, params.deadband_m,
+                          params.component_threshold, float(params.budget_inputs),
+                          1.0 if params.enforce_budget else 0.0])
+    control_on = np.empty(n, dtype=np.bool_)
+    command = np.empty((n, 4), dtype=np.bool_)
+    inputs_used = np.empty(n, dtype=np.int64)
+    mode = np.empty(n, dtype=np.int64)
+    inputs_remaining = np.empty(n, dtype=np.int64)
+    error_en_m = np.empty((n, 2))
+    error_m = np.empty(n)
+    cone_m = np.empty(n)
+    planned_en_m = np.empty((n, 2))
+    kernel(np.ascontiguousarray(fix), np.ascontiguousarray(heading), ok,
+           np.ascontiguousarray(planned), plan.release_altitude_m, constants, _MODES,
+           np.ascontiguousarray(state.control_on, dtype=np.bool_),
+           np.ascontiguousarray(state.released, dtype=np.bool_),
+           np.ascontiguousarray(state.inputs_used, dtype=np.int64), control_on, command,
+           inputs_used, mode, inputs_remaining, error_en_m, error_m, cone_m, planned_en_m)
+    decision = GuidanceDecision(
+        released=command, error_en_m=error_en_m, error_m=error_m, cone_radius_m=cone_m,
+        planned_en_m=planned_en_m, mode=mode, inputs_used=inputs_used,
+        inputs_remaining=inputs_remaining)
+    return GuidanceState(control_on=control_on, released=command, inputs_used=inputs_used), \
+        decision

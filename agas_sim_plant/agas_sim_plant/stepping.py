@@ -224,6 +224,8 @@ def _advance_kernel(state, response, target, decay_half, decay_full, heading0_de
         k10 = k11 = k12 = k13 = k14 = k15 = 0.0
         k20 = k21 = k22 = k23 = k24 = k25 = 0.0
         k30 = k31 = k32 = k33 = k34 = k35 = 0.0
+        end_angle = math.nan  # the heading angle at the end of the previous step
+        end_sin = end_cos = 0.0
         for s in range(n_steps):
             t0_s = (steps0 + s) * dt_s
             if controlled:
@@ -236,8 +238,13 @@ def _advance_kernel(state, response, target, decay_half, decay_full, heading0_de
                 e0 = tx + off0 * drop_full
                 e1 = ty + off1 * drop_full
                 angle = (h0_deg + rate_deg_s * t0_s) * deg_to_rad
-                sin_h = math.sin(angle)
-                cos_h = math.cos(angle)
+                if angle == end_angle:
+                    # Mostly the same double as the last step's end: its sine and cosine.
+                    sin_h = end_sin
+                    cos_h = end_cos
+                else:
+                    sin_h = math.sin(angle)
+                    cos_h = math.cos(angle)
                 ge0 = r0 * sin_h + r1 * cos_h
                 gn0 = r0 * cos_h - r1 * sin_h
                 angle = (h0_deg + rate_deg_s * (t0_s + half)) * deg_to_rad
@@ -245,11 +252,11 @@ def _advance_kernel(state, response, target, decay_half, decay_full, heading0_de
                 cos_h = math.cos(angle)
                 ge1 = m0 * sin_h + m1 * cos_h
                 gn1 = m0 * cos_h - m1 * sin_h
-                angle = (h0_deg + rate_deg_s * (t0_s + dt_s)) * deg_to_rad
-                sin_h = math.sin(angle)
-                cos_h = math.cos(angle)
-                ge2 = e0 * sin_h + e1 * cos_h
-                gn2 = e0 * cos_h - e1 * sin_h
+                end_angle = (h0_deg + rate_deg_s * (t0_s + dt_s)) * deg_to_rad
+                end_sin = math.sin(end_angle)
+                end_cos = math.cos(end_angle)
+                ge2 = e0 * end_sin + e1 * end_cos
+                gn2 = e0 * end_cos - e1 * end_sin
             else:
                 e0 = r0
                 e1 = r1

@@ -406,3 +406,60 @@ def test_guidance_step_never_raises_and_command_is_sane(case: tuple) -> None:
         grew = new_state.inputs_used > state.inputs_used
         assert (new_state.inputs_used[grew] <= params.budget_inputs).all()
     assert_array_equal(new_state.released, released)
+
+
+def _random_decision_inputs(rng: np.random.Generator, plan: Plan, enforce: bool
+                            ) -> tuple[GuidanceState, np.ndarray, np.ndarray, np.ndarray,
+                                       GuidanceParams]:
+    """State, fix, heading, validity and params of a batch, with the edge cases in it.
+
+    Headings at and past multiples of 360, signed zeros, huge, NaN and inf; NaN and inf
+    fixes; fixes on the plan (zero error); errors whose body components tie (the budget's
+    order); input counts around the budget.
+    """
+    n = plan.n_drops
+    fix = np.column_stack([rng.normal(0.0, 300.0, n), rng.normal(0.0, 300.0, n),
+                           rng.uniform(-10.0, 1600.0, n)])
+    heading = rng.uniform(-720.0, 720.0, n)
+    heading[:10] = [0.0, -0.0, 360.0, -360.0, 720.0, 359.9999999999, -1e-300, 1e20, np.nan,
+                    np.inf]
+    fix[10:15] = np.nan
+    fix[15, 0] = np.inf
+    planned = plan.position_at_altitude_en_m(np.where(np.isfinite(fix[:, 2]), fix[:, 2], 0.0))
+    object.__setattr__(plan, '_last_position', None)
+    fix[20:25, :2] = planned[20:25]
+    fix[25:30, :2] = planned[25:30] + rng.uniform(-200.0, 200.0, (5, 1))  # east == north
+    heading[25:30] = 0.0  # so |body x| == |body y|
+    state = GuidanceState(control_on=rng.random(n) > 0.5, released=rng.random((n, 4)) > 0.6,
+                          inputs_used=rng.integers(20, 30, n))
+    return state, fix, heading, rng.random(n) > 0.1, GuidanceParams(enforce_budget=enforce)
+
+
+def test_compiled_law_step_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The paper law built ahead of time decides as its numpy path, to the bit, every field."""
+    from agas_guidance import guidance_law
+    from agas_guidance.batch import plan_scenarios
+    from agas_guidance.scenario import draw_scenario, drop_seeds
+
+    assert guidance_law.LAW_AHEAD_OF_TIME.compiled() is not None, (
+        'no ahead-of-time build of the current law step: run scripts/setup.sh')
+    plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(3, 120)])
+    refused = 0
+    for trial in range(40):
+        inputs = _random_decision_inputs(np.random.default_rng(trial), plan, trial % 2 == 0)
+        state, fix, heading, valid, params = inputs
+        compiled = guidance_step(state, fix, heading, plan, params, valid=valid)
+        object.__setattr__(plan, '_last_position', None)
+        with monkeypatch.context() as patch:
+            patch.setattr(guidance_law.LAW_AHEAD_OF_TIME, 'compiled', lambda: None)
+            reference = guidance_step(state, fix, heading, plan, params, valid=valid)
+        object.__setattr__(plan, '_last_position', None)
+        for name in ('control_on', 'released', 'inputs_used'):
+            a, b = getattr(compiled[0], name), getattr(reference[0], name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        for name in ('released', 'error_en_m', 'error_m', 'cone_radius_m', 'planned_en_m',
+                     'mode', 'inputs_used', 'inputs_remaining'):
+            a, b = getattr(compiled[1], name), getattr(reference[1], name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        refused += int((reference[1].mode == GuidanceMode.OUT_OF_GAS).sum())
+    assert refused > 0, 'the cases must include refused releases'
