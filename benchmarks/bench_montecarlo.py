@@ -7,8 +7,9 @@ the wall time, much less the CPU time) and the load average:
 
 * the study's stages in this process, after one warm-up run (imports and numba's cached
   machine code loaded), and the drawing of the scenarios; then the study as `agas
-  montecarlo` runs it (``simulate_with_baseline``: the uncontrolled flight on a second
-  thread while the law's flies), the goal's figure;
+  montecarlo` runs it (``simulate_with_baseline``: the law flight's sensor errors drawn
+  while the plans are made, the uncontrolled flight on a second thread while the law's
+  flies), the goal's figure;
 * one drop at a time (``--single`` of them), against their rows of the batch;
 * the whole command as a child process (``python -m agas_tools.cli montecarlo ...
   --no-progress``), wall and the child's user + system CPU.
@@ -65,9 +66,8 @@ def main() -> None:
     result, fly_w, fly_c = _timed(simulate_drops, scenarios, plan=plan, record_tracks=12)
     _, free_w, free_c = _timed(simulate_drops, scenarios, controller='none', plan=plan,
                                record_tracks=12)
-    # The study as `agas montecarlo` runs it: the plans, then both flights at once.
-    _, study_w, study_c = _timed(lambda: simulate_with_baseline(
-        scenarios, plan=plan_scenarios(scenarios), record_tracks=12))
+    # The study as `agas montecarlo` runs it: the plans and both flights, on two threads.
+    _, study_w, study_c = _timed(simulate_with_baseline, scenarios, record_tracks=12)
 
     t0 = time.perf_counter()
     singles = [simulate_drops([s]) for s in scenarios[:args.single]]
@@ -93,8 +93,8 @@ def main() -> None:
     print(f'  the three in turn       {plan_w + fly_w + free_w:6.2f} / '
           f'{plan_c + fly_c + free_c:5.2f}')
     print(f'  study                   {study_w:6.2f} / {study_c:5.2f}   '
-          f'{1e3 * study_w / args.runs:.2f} ms per drop (the plans, then both flights at once '
-          'as `agas montecarlo` flies them)')
+          f'{1e3 * study_w / args.runs:.2f} ms per drop (the plans and both flights on two '
+          'threads, as `agas montecarlo` runs them)')
     print(f'  whole command           {command_w:6.2f} / {command_c:5.2f}  (`agas montecarlo '
           f'--runs {args.runs} --seed 1 --out DIR --no-progress`, plots included)')
     print(f'one drop at a time ({args.single} timed): {t_single:.3f} s per drop -> '

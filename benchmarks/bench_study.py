@@ -5,8 +5,8 @@ Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs
   in one process after one warm-up run (imports and numba's cached machine code loaded),
-  and the study as `agas montecarlo` runs it (the plans, then the two flights, at the same
-  time where the revision has ``simulate_with_baseline``): the goal's figure;
+  and the study as `agas montecarlo` runs it (the plans, then the two flights; on two
+  threads where the revision has ``simulate_with_baseline``): the goal's figure;
 * whole processes, median of 3, wall and CPU (user + system) time: `agas montecarlo --runs
   600 --seed 1 --out DIR --no-progress` (goal <= 2.5 s wall, plots included) and `agas drop
   --seed 5` (as `python -m agas_tools.cli ...`);
@@ -66,14 +66,14 @@ for rep in range(repeat + 1):  # the first run warms up
     t2, c2 = time.perf_counter(), time.process_time()
     uncontrolled = fly(scenarios, controller='none', plan=plan, record_tracks=12)
     t3, c3 = time.perf_counter(), time.process_time()
-    # The study as `agas montecarlo` runs it: the plans, then both flights (at once when
-    # the revision has simulate_with_baseline).
+    # The study as `agas montecarlo` runs it: the plans, then both flights (with
+    # simulate_with_baseline, where the revision has it: the work on two threads).
     t4, c4 = time.perf_counter(), time.process_time()
-    plan = plan_scenarios(scenarios)
     if simulate_with_baseline is not None:
-        flights = simulate_with_baseline(scenarios, plan=plan, record_tracks=12)
+        flights = simulate_with_baseline(scenarios, record_tracks=12)
         pair = (flights.controlled, flights.uncontrolled)
     else:
+        plan = plan_scenarios(scenarios)
         pair = (fly(scenarios, plan=plan, record_tracks=12),
                 fly(scenarios, controller='none', plan=plan, record_tracks=12))
     t5, c5 = time.perf_counter(), time.process_time()
@@ -168,9 +168,9 @@ def main() -> None:
     print(f'{"study":<14}{o[0]:>8.2f}/{o[1]:<7.2f}{n[0]:>8.2f}/{n[1]:<7.2f}'
           f'{o[1] / n[1]:>14.1f}x   goal <= 1.0 s: '
           f'{"met" if n[0] <= 1.0 else "NOT met"} (wall)')
-    print('  (study: the plans and both flights as `agas montecarlo` runs them, the '
-          'uncontrolled flight on a second thread where the revision does that; the same '
-          f'landings as the stages: old {old["study_same"]}, new {new["study_same"]})')
+    print('  (study: the plans and both flights as `agas montecarlo` runs them, on two '
+          'threads where the revision does that; the same landings as the stages: '
+          f'old {old["study_same"]}, new {new["study_same"]})')
     print('\nwhole process, median of 3 (wall s / CPU s)')
     print(f'{"command":<36}{"old":>16}{"new":>16}{"speed-up (CPU)":>16}')
     for label, key in ((f'agas montecarlo --runs {args.runs} --seed 1', 'montecarlo'),

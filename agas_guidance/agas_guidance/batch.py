@@ -245,6 +245,55 @@ def _fly_uncontrolled(plant: Plant, recorded: Plant | None, gps: GpsEmulator, pe
     return rec
 
 
+@dataclass(frozen=True)
+class FlightSensors:
+    """The GPS and compass emulators of one flight of drops (:func:`flight_sensors`).
+
+    They do not depend on the plans, so they can be drawn while the drops are planned
+    (:func:`simulate_with_baseline`). ``made_for`` is what they were drawn for; a flight
+    with other drops or settings refuses them.
+    """
+
+    gps: GpsEmulator
+    compass: CompassEmulator | None
+    made_for: tuple[Any, ...]
+
+
+def _sensors_key(scenarios: Sequence[DropScenario], uncontrolled: bool, n_rec: int,
+                 origin: GeoOrigin, models: ModelParams, gps_period_s: float | None,
+                 compass_period_s: float | None) -> tuple[Any, ...]:
+    return (common_config(scenarios), tuple(s.seed for s in scenarios), uncontrolled, n_rec,
+            origin, models, gps_period_s, compass_period_s)
+
+
+def flight_sensors(scenarios: Sequence[DropScenario], uncontrolled: bool = False,
+                   record_tracks: int = 0, origin: GeoOrigin = GeoOrigin(),
+                   models: ModelParams = ModelParams(), gps_period_s: float | None = None,
+                   compass_period_s: float | None = None) -> FlightSensors:
+    """Draw the sensor errors of a flight of the scenarios (:func:`simulate_drops`' arguments).
+
+    An uncontrolled flight needs the GPS of its recorded drops alone (their tracks' fixes)
+    and no compass.
+    """
+    config = common_config(scenarios)
+    period_s, fix_period_ns, compass_period_ns = sensor_periods(
+        config, gps_period_s, compass_period_s)
+    counts = [sensor_sample_counts(s, fix_period_ns, compass_period_ns) for s in scenarios]
+    n_rec = min(int(record_tracks), len(scenarios))
+    key = _sensors_key(scenarios, uncontrolled, n_rec, origin, models, gps_period_s,
+                       compass_period_s)
+    drops = scenarios[:n_rec] if uncontrolled else scenarios
+    gps = GpsEmulator([s.gps_seed for s in drops], [s.sa_on for s in drops],
+                      [c[0] for c in counts[:len(drops)]], origin, sample_period_s=period_s,
+                      sa_on_params=models.gps_sa_on, sa_off_params=models.gps_sa_off)
+    if uncontrolled:
+        return FlightSensors(gps, None, key)
+    compass = CompassEmulator([s.compass_bias_deg for s in scenarios],
+                              [s.compass_seed for s in scenarios], [c[1] for c in counts],
+                              models.compass)
+    return FlightSensors(gps, compass, key)
+
+
 def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = None,
                    guidance: GuidanceParams = GuidanceParams(), origin: GeoOrigin = GeoOrigin(),
                    plan: Plan | None = None, record_tracks: int = 0,
@@ -253,7 +302,8 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
                    law_params: Mapping[str, Any] | None = None,
                    phases: FlightPhaseParams = FlightPhaseParams(),
                    gps_period_s: float | None = None,
-                   compass_period_s: float | None = None) -> BatchResult:
+                   compass_period_s: float | None = None,
+                   sensors: FlightSensors | None = None) -> BatchResult:
     """Simulate the scenarios' drops together (closed loop) and return where they landed.
 
     Args:
@@ -276,10 +326,12 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
         gps_period_s: time between fixes, s; a whole fraction of the control period and a
             whole number of ``dt_s`` (default: the control period).
         compass_period_s: time between compass samples, s (default: the control period).
+        sensors: the flight's sensors drawn beforehand (:func:`flight_sensors` with these
+            arguments); default: drawn here.
 
     Raises:
         ValueError: on an unknown law or parameter (LawError), inconsistent scenarios or
-            sensor periods.
+            sensor periods, or sensors drawn for another flight.
     """
     if law is not None and controller is not None and law != controller:
         raise ValueError(f'law {law!r} and controller {controller!r} disagree')
@@ -292,28 +344,25 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
         config, gps_period_s, compass_period_s)
     phases = replace(phases, control_period_s=config.control_period_s)
     plant = _plant(scenarios, release_enu_m, models, guidance)
-    counts = [sensor_sample_counts(s, fix_period_ns, compass_period_ns) for s in scenarios]
     n_rec = min(int(record_tracks), n)
+    uncontrolled = law_name == 'none'
+    if sensors is None:
+        sensors = flight_sensors(scenarios, uncontrolled, n_rec, origin, models, gps_period_s,
+                                 compass_period_s)
+    elif sensors.made_for != _sensors_key(scenarios, uncontrolled, n_rec, origin, models,
+                                          gps_period_s, compass_period_s):
+        raise ValueError('sensors drawn for other drops or settings than this flight')
     control = GuidanceController(plan, origin, guidance, law=law_name, law_params=law_params,
                                  phases=phases)
     control.arm(np.ones(n, dtype=bool))
-    if law_name == 'none':
-        gps = GpsEmulator([s.gps_seed for s in scenarios[:n_rec]],
-                          [s.sa_on for s in scenarios[:n_rec]], [c[0] for c in counts[:n_rec]],
-                          origin, sample_period_s=period_s, sa_on_params=models.gps_sa_on,
-                          sa_off_params=models.gps_sa_off)
+    if uncontrolled:
         recorded = (_plant(scenarios[:n_rec], release_enu_m[:n_rec], models, guidance)
                     if n_rec else None)
-        rec = _fly_uncontrolled(plant, recorded, gps, period_s, progress)
+        rec = _fly_uncontrolled(plant, recorded, sensors.gps, period_s, progress)
     else:
-        gps = GpsEmulator([s.gps_seed for s in scenarios], [s.sa_on for s in scenarios],
-                          [c[0] for c in counts], origin, sample_period_s=period_s,
-                          sa_on_params=models.gps_sa_on, sa_off_params=models.gps_sa_off)
-        compass = CompassEmulator([s.compass_bias_deg for s in scenarios],
-                                  [s.compass_seed for s in scenarios], [c[1] for c in counts],
-                                  models.compass)
-        rec = _fly_guided(plant, gps, compass, control, fix_period_ns, compass_period_ns,
-                          period_s, n_rec, progress)
+        assert sensors.compass is not None
+        rec = _fly_guided(plant, sensors.gps, sensors.compass, control, fix_period_ns,
+                          compass_period_ns, period_s, n_rec, progress)
 
     if law_name == 'none' and n_rec:
         # All recorded fixes in one conversion (the receiver's geodetic round trip).
@@ -355,13 +404,16 @@ class StudyFlights:
     """The two flights of a study's drops (:func:`simulate_with_baseline`).
 
     Attributes:
+        plan: the drops' plans (made there if not given).
         controlled: with the law; None for the law 'none'.
         uncontrolled: no riser released (the baseline); None if not asked for.
-        wall_s: wall time of each flight, s (``'controlled'``, ``'uncontrolled'``); they
-            overlap when the flights ran at the same time.
-        overlapped: whether they did.
+        wall_s: wall time of the planning (if made there) and of each flight, s
+            (``'planning'``, ``'controlled'``, ``'uncontrolled'``); they overlap when the
+            work ran at the same time.
+        overlapped: whether it did.
     """
 
+    plan: Plan
     controlled: BatchResult | None
     uncontrolled: BatchResult | None
     wall_s: dict[str, float]
@@ -380,24 +432,25 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
                            progress: StageProgress | None = None,
                            baseline: bool = True, overlap: bool | None = None
                            ) -> StudyFlights:
-    """Fly the scenarios with ``law`` and uncontrolled, the study's two flights of them.
+    """Plan the scenarios (unless ``plan`` is given) and fly them with ``law`` and uncontrolled.
 
-    Without ``baseline`` only the law's flight (the law 'none' is always flown).
+    Without ``baseline`` only the law's flight (the law 'none' is always flown). Each
+    flight is :func:`simulate_drops` of the same drops and plans, so it is the same numbers
+    as its own call. With ``overlap`` (default: on the main thread of a machine with two
+    cores or more, ``agas_sim_plant.stepping.spare_core``) the work runs on two threads:
+    the law flight's sensor errors are drawn (they do not need the plans) while the plans
+    are flown here, and the uncontrolled flight, almost all plant kernel, which runs
+    without the GIL, flies on the second thread while the law's flight runs here, on the
+    core that flight leaves idle while it decides. Nothing either writes is shared. If
+    the work here fails, the second thread stops at its next plant call and the error is
+    raised.
 
-    Both are :func:`simulate_drops` of the same drops and plans (made here if not given),
-    so each is the same numbers as its own call. They share nothing that either writes,
-    and the uncontrolled flight is almost all plant kernel, which runs without the GIL:
-    with ``overlap`` (default: on the main thread of a machine with two cores or more,
-    ``agas_sim_plant.stepping.spare_core``) it flies on a second thread while the law's
-    flight runs here, on the core that flight leaves idle while it decides. If the law's
-    flight fails, the other stops at its next plant call and the error is raised.
-
-    ``progress(stage, done, total)`` gets the landed drops of each flight (from the
-    second thread too).
+    ``progress(stage, done, total)`` gets the planning (0 and all drops) and the landed
+    drops of each flight (from the second thread too).
     """
-    plan = plan if plan is not None else plan_scenarios(scenarios, models)
     wall_s: dict[str, float] = {}
     cancel = threading.Event()
+    n = len(scenarios)
 
     def stage(name: str) -> ProgressCallback | None:
         def report(done: int, total: int) -> None:
@@ -407,34 +460,48 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
                 progress(name, done, total)
         return report
 
-    def free() -> BatchResult:
+    def planned() -> Plan:
         t0 = time.perf_counter()
-        result = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plan,
+        if progress is not None:
+            progress('planning', 0, n)
+        made = plan_scenarios(scenarios, models)
+        wall_s['planning'] = time.perf_counter() - t0
+        if progress is not None:
+            progress('planning', n, n)
+        return made
+
+    def free(plans: Plan) -> BatchResult:
+        t0 = time.perf_counter()
+        result = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plans,
                                 record_tracks=record_tracks, progress=stage('uncontrolled'),
                                 models=models)
         wall_s['uncontrolled'] = time.perf_counter() - t0
         return result
 
-    def controlled() -> BatchResult:
+    def controlled(plans: Plan, sensors: FlightSensors | None = None) -> BatchResult:
         t0 = time.perf_counter()
         result = simulate_drops(scenarios, law=law, law_params=law_params, guidance=guidance,
-                                plan=plan, record_tracks=record_tracks,
-                                progress=stage('controlled'), models=models)
+                                plan=plans, record_tracks=record_tracks,
+                                progress=stage('controlled'), models=models, sensors=sensors)
         wall_s['controlled'] = time.perf_counter() - t0
         return result
 
-    if law == 'none':
-        return StudyFlights(None, free(), wall_s, False)
-    if not baseline:
-        return StudyFlights(controlled(), None, wall_s, False)
-    if not (spare_core() if overlap is None else overlap):
-        first = controlled()
-        return StudyFlights(first, free(), wall_s, False)
+    two_flights = law != 'none' and baseline
+    if not (two_flights and (spare_core() if overlap is None else overlap)):
+        plans = plan if plan is not None else planned()
+        if law == 'none':
+            return StudyFlights(plans, None, free(plans), wall_s, False)
+        first = controlled(plans)
+        return StudyFlights(plans, first, free(plans) if baseline else None, wall_s, False)
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix='agas-baseline') as pool:
-        second = pool.submit(free)
+        drawn = pool.submit(flight_sensors, scenarios, False, record_tracks, GeoOrigin(),
+                            models)
         try:
-            first = controlled()
+            plans = plan if plan is not None else planned()
+            sensors = drawn.result()
+            second = pool.submit(free, plans)
+            first = controlled(plans, sensors)
         except BaseException:
             cancel.set()
             raise
-        return StudyFlights(first, second.result(), wall_s, True)
+        return StudyFlights(plans, first, second.result(), wall_s, True)

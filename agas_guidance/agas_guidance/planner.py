@@ -133,7 +133,7 @@ class Plan:
     target_en_m: FloatArray
     _last_position: tuple[bytes, FloatArray] | None = field(
         default=None, init=False, repr=False, compare=False)
-    """The last :meth:`position_at_altitude_en_m` (query, result): a decision asks twice
+    """The last :meth:`position_at_altitude_en_m` (heights asked, result): a decision asks twice
     for the fix's height (the flight-phase check and the law)."""
 
     def __post_init__(self) -> None:
@@ -239,17 +239,18 @@ class Plan:
             raise ValueError(
                 f'altitude_m must have shape ({self.n_drops},), got {altitude.shape}'
             )
-        query = np.clip(np.nan_to_num(altitude, nan=0.0), 0.0, self.release_altitude_m)
-        key = query.tobytes()
+        key = altitude.tobytes()
         last = self._last_position
         if last is not None and last[0] == key:
             return last[1].copy()
         kernel = POSITION_AHEAD_OF_TIME.compiled()
-        if kernel is not None:
+        if kernel is not None:  # it clamps the heights itself (np.clip costs 50 us)
             position = np.empty((self.n_drops, 2))
-            kernel(self.altitude_m, self.east_m, self.north_m, query, position)
+            kernel(self.altitude_m, self.east_m, self.north_m, np.ascontiguousarray(altitude),
+                   self.release_altitude_m, position)
             object.__setattr__(self, '_last_position', (key, position.copy()))
             return position
+        query = np.clip(np.nan_to_num(altitude, nan=0.0), 0.0, self.release_altitude_m)
         above = self._count_above(query)
         lower = np.maximum(above, 1)[:, None]
         upper = lower - 1
@@ -453,15 +454,22 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
     )
 
 
-def _position_kernel(altitude, east, north, query, position):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
-    """:meth:`Plan.position_at_altitude_en_m` row by row (``query`` clamped already).
+def _position_kernel(altitude, east, north, height, release, position):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled  # noqa: E501
+    """:meth:`Plan.position_at_altitude_en_m` row by row.
 
-    The points strictly above the query are a prefix of the (non-increasing) row, found
-    by bisection; then the numpy path's interpolation, the same operations in order.
+    The height is clamped as the numpy path clamps it (``np.nan_to_num`` to 0, then
+    ``np.clip``: numpy's ``_NPY_CLIP``, ``max`` as ``a > b ? a : b`` then ``min`` as
+    ``a < b ? a : b``). The points strictly above it are a prefix of the (non-increasing)
+    row, found by bisection; then the numpy path's interpolation, the same operations in
+    order.
     """
     n_drops, n_points = altitude.shape
     for i in range(n_drops):
-        q = query[i]
+        q = height[i]
+        if math.isnan(q):
+            q = 0.0
+        q = q if q > 0.0 else 0.0
+        q = q if q < release[i] else release[i]
         lo = 0
         hi = n_points
         while lo < hi:
@@ -478,7 +486,7 @@ def _position_kernel(altitude, east, north, query, position):  # type: ignore[no
         position[i, 1] = north[i, lower] * (1.0 - fraction) + north[i, upper] * fraction
 
 
-POSITION_AOT_SIGNATURE = 'void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:,:])'
+POSITION_AOT_SIGNATURE = 'void(f8[:,:], f8[:,:], f8[:,:], f8[:], f8[:], f8[:,:])'
 """numba signature of the ahead-of-time build of ``_position_kernel``."""
 
 POSITION_AHEAD_OF_TIME = aot.Kernel(_position_kernel, POSITION_AOT_SIGNATURE)
@@ -631,8 +639,9 @@ RESAMPLE_AOT_SIGNATURE = ('i8(f8[:,:], f8, f8[:], f8, f8, f8[:,:], f8[:], f8[:],
                           'f8[:])')
 """numba signature of the ahead-of-time build of ``_resample_kernel``."""
 
-RESAMPLE_AHEAD_OF_TIME = aot.Kernel(_resample_kernel, RESAMPLE_AOT_SIGNATURE)
-"""The plan resampling's ahead-of-time build (:mod:`agas_common.aot`)."""
+RESAMPLE_AHEAD_OF_TIME = aot.Kernel(_resample_kernel, RESAMPLE_AOT_SIGNATURE, release_gil=True)
+"""The plan resampling's ahead-of-time build (:mod:`agas_common.aot`); it releases the GIL
+(a study draws its sensor errors on another thread meanwhile)."""
 
 
 def make_plan(

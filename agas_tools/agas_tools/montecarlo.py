@@ -15,7 +15,7 @@ from pathlib import Path
 import time
 from typing import Any, Callable, Mapping
 
-from agas_guidance.batch import BatchResult, plan_scenarios, simulate_with_baseline
+from agas_guidance.batch import BatchResult, simulate_with_baseline
 from agas_guidance.guidance_law import GuidanceParams
 from agas_guidance.model_params import ModelParams
 from agas_guidance.scenario import draw_scenario, drop_seeds, DropScenario, ScenarioConfig
@@ -94,14 +94,9 @@ def run_study(runs: int, master_seed: int, controller: str = 'paper',
     scenarios = [draw_scenario(seed, config) for seed in seeds]
     effective = StudyConfig(scenario=scenarios[0].config, models=models, guidance=guidance,
                             law=LawChoice(controller, dict(law_params or {})))
-    if progress is not None:
-        progress('planning', 0, runs)
-    plan = plan_scenarios(scenarios, models)  # the same plans for both runs
-    if progress is not None:
-        progress('planning', runs, runs)
-
+    # The same plans for both flights, made there while the law flight's sensors are drawn.
     flights = simulate_with_baseline(scenarios, law=controller, law_params=law_params,
-                                     guidance=guidance, plan=plan, record_tracks=record_tracks,
+                                     guidance=guidance, record_tracks=record_tracks,
                                      models=models, progress=progress)
     controlled, uncontrolled = flights.controlled, flights.uncontrolled
     assert uncontrolled is not None  # the baseline is always flown here

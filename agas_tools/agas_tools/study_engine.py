@@ -110,7 +110,7 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
 
     ``progress(stage, done, total)`` is told the drops of this chunk done per stage.
     """
-    from agas_guidance.batch import plan_scenarios, simulate_with_baseline
+    from agas_guidance.batch import simulate_with_baseline
     from agas_guidance.scenario import draw_scenario
 
     n = stop - start
@@ -118,19 +118,17 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
     t0 = time.perf_counter()
     scenarios = [draw_scenario(int(seed), spec.scenario)
                  for seed in drop_seed_slice(spec.master_seed, start, stop)]
-    plan = plan_scenarios(scenarios, spec.models)
-    times['planning'] = time.perf_counter() - t0
-    if progress is not None:
-        progress('planning', n, n)
+    drawn_s = time.perf_counter() - t0
     tracks = max(0, min(spec.record_tracks, stop) - start)
-    # On a Dask worker's task thread the two flights run one after the other.
+    # On a Dask worker's task thread the planning and the two flights run one after the other.
     flights = simulate_with_baseline(
         scenarios, law=spec.law, law_params=spec.law_params, guidance=spec.guidance,
-        plan=plan, record_tracks=tracks, models=spec.models, baseline=spec.baseline)
+        record_tracks=tracks, models=spec.models, baseline=spec.baseline)
     times.update(flights.wall_s)
+    times['planning'] += drawn_s
     controlled, uncontrolled = flights.controlled, flights.uncontrolled
     if progress is not None:
-        for stage in ('controlled', 'uncontrolled'):
+        for stage in ('planning', 'controlled', 'uncontrolled'):
             if stage in flights.wall_s:
                 progress(stage, n, n)
     base = controlled or uncontrolled

@@ -313,8 +313,9 @@ def test_make_plans_rows_equal_make_plan() -> None:
 def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """The look-up built ahead of time gives the numpy path's bits for a batch of plans.
 
-    Queries at the plan points, between them, above the release, at and below the ground,
-    and NaN (treated as the ground), on plans of different lengths (padded rows).
+    Queries at the plan points, between them, above the release, at and below the ground
+    (-0.0 too), infinite, and NaN (treated as the ground), on plans of different lengths
+    (padded rows).
     """
     from agas_guidance import planner
     from agas_guidance.batch import plan_scenarios
@@ -325,14 +326,15 @@ def test_compiled_position_look_up_is_the_numpy_one(monkeypatch: pytest.MonkeyPa
     plan = plan_scenarios([draw_scenario(s) for s in drop_seeds(3, 40)])
     rng = np.random.default_rng(4)
     release = plan.release_altitude_m
-    queries = [release, release + 50.0, np.zeros(40), np.full(40, -3.0), np.full(40, np.nan),
+    queries = [release, release + 50.0, np.zeros(40), np.full(40, -0.0), np.full(40, -3.0),
+               np.full(40, np.nan), np.full(40, np.inf), np.full(40, -np.inf),
                np.round(rng.uniform(0.0, 1.0, 40) * release), rng.uniform(0.0, 1.0, 40) * release]
     for query in queries:
         compiled = plan.position_at_altitude_en_m(query)
         object.__setattr__(plan, '_last_position', None)
         with monkeypatch.context() as patch:
             patch.setattr(planner.POSITION_AHEAD_OF_TIME, 'compiled', lambda: None)
-            assert_array_equal(compiled, plan.position_at_altitude_en_m(query))
+            assert compiled.tobytes() == plan.position_at_altitude_en_m(query).tobytes()
         object.__setattr__(plan, '_last_position', None)
 
 

@@ -116,15 +116,33 @@ def test_the_baseline_flown_beside_the_law_is_the_same_numbers():
 
     scenarios = [draw_scenario(s) for s in drop_seeds(6, 80)]
     plan = plan_scenarios(scenarios)
-    together = simulate_with_baseline(scenarios, plan=plan, record_tracks=3, overlap=True)
+    # Planned there while the sensor errors are drawn on the second thread, or given.
+    together = simulate_with_baseline(scenarios, record_tracks=3, overlap=True)
     apart = simulate_with_baseline(scenarios, plan=plan, record_tracks=3, overlap=False)
     assert together.overlapped and not apart.overlapped
+    for name in ('altitude_m', 't_s', 'east_m', 'north_m', 'carp_en_m'):
+        assert getattr(together.plan, name).tobytes() == getattr(plan, name).tobytes()
     alone = (simulate_drops(scenarios, plan=plan, record_tracks=3),
              simulate_drops(scenarios, controller='none', plan=plan, record_tracks=3))
     for flights in (together, apart):
         assert _flight_bytes(flights.controlled) == _flight_bytes(alone[0])
         assert _flight_bytes(flights.uncontrolled) == _flight_bytes(alone[1])
-    assert set(together.wall_s) == {'controlled', 'uncontrolled'}
+    assert set(together.wall_s) == {'planning', 'controlled', 'uncontrolled'}
+
+
+def test_sensors_drawn_for_another_flight_are_refused():
+    """simulate_drops(sensors=...) flies only the drops and settings they were drawn for."""
+    from agas_guidance.batch import flight_sensors
+
+    scenarios = [draw_scenario(s) for s in drop_seeds(6, 4)]
+    drawn = flight_sensors(scenarios)
+    assert simulate_drops(scenarios, sensors=drawn).landing_en_m.tobytes() == \
+        simulate_drops(scenarios).landing_en_m.tobytes()
+    for flight in (lambda: simulate_drops(scenarios[:3], sensors=drawn),
+                   lambda: simulate_drops(scenarios, sensors=drawn, gps_period_s=0.2),
+                   lambda: simulate_drops(scenarios, controller='none', sensors=drawn)):
+        with pytest.raises(ValueError, match='sensors drawn for other drops or settings'):
+            flight()
 
 
 def test_a_failing_law_flight_stops_the_baseline_and_raises(monkeypatch):
@@ -151,6 +169,7 @@ def test_a_failing_law_flight_stops_the_baseline_and_raises(monkeypatch):
     scenarios = [draw_scenario(s) for s in drop_seeds(6, 20)]
     with pytest.raises(RuntimeError, match='law failed'):
         simulate_with_baseline(scenarios, progress=progress, overlap=True)
+    # It stops at its first plant call after the failure (at the latest its second report).
     baseline = [done for stage, done, total in reports if stage == 'uncontrolled']
-    assert baseline and max(baseline) < len(scenarios), 'the baseline flew to the end'
+    assert len(baseline) <= 2 and all(done < len(scenarios) for done in baseline), baseline
     assert not [t for t in threading.enumerate() if t.name.startswith('agas-baseline')]
