@@ -4,19 +4,22 @@ Goals: the study itself (plans + controlled + uncontrolled flights) <= 1.0 s for
 600 drops, `agas drop` <= 0.5 s wall as a whole process. Prints, in one run:
 
 * per stage (plans, controlled, uncontrolled), wall and CPU time, median of --repeat runs
-  in one process after one warm-up run (imports and numba's cached machine code loaded),
+  in one process after one warm-up run (imports and the compiled loops loaded), in two
+  rounds with old and new taking turns (the median of the two),
   and the study as `agas montecarlo` runs it (the plans, then the two flights; on two
   threads where the revision has ``simulate_with_baseline``): the goal's figure;
-* whole processes, median of 3, wall and CPU (user + system) time: `agas montecarlo --runs
+* whole processes, median of 3 (old and new taking turns), wall and CPU (user + system)
+  time: `agas montecarlo --runs
   600 --seed 1 --out DIR --no-progress` (goal <= 2.5 s wall, plots included) and `agas drop
   --seed 5` (as `python -m agas_tools.cli ...`);
 * whether both give the same landings and input counts (paper law, budget enforced and
   not, and uncontrolled).
 
-The old path is the source tree of the git revision --old-ref (default: 8d777ff, main
-before this work), extracted with `git archive` into a temporary directory and put first
-on PYTHONPATH of its own subprocesses; the new path is this working tree's installed
-packages. The machine's load average is printed with the figures: on a shared 2-core
+The old path is the source tree of the git revision --old-ref (default: 1d966eb, main
+before this work), extracted with `git archive` into a temporary directory, given its
+ahead-of-time builds (this tree's where a loop's source is unchanged, else built for it)
+and put first on PYTHONPATH of its own subprocesses; the new path is this working tree's
+installed packages. The machine's load average is printed with the figures: on a shared 2-core
 machine wall times depend on it, the CPU times much less.
 
     source scripts/env.sh && python benchmarks/bench_study.py [--old-ref REV] [--repeat 3]
@@ -29,6 +32,7 @@ import json
 import os
 from pathlib import Path
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -128,11 +132,34 @@ def _whole_process(old_tree: Path | None, argv: list[str], count: int = 3
     return statistics.median(walls), statistics.median(cpus)
 
 
+def _build_old_kernels(old_tree: Path) -> None:
+    """Give the old tree its ahead-of-time builds, as its ``setup.sh`` would.
+
+    A build whose source is unchanged is this tree's (the module is named after a digest
+    of the source): copied; the others are built for the old sources
+    (``scripts/build_kernels.py`` run against the old tree).
+    """
+    for package in PACKAGES:
+        for built in (ROOT / package / package).glob('_aot_*.so'):
+            shutil.copy2(built, old_tree / package / built.name)
+    subprocess.run([sys.executable, str(ROOT / 'scripts' / 'build_kernels.py')],
+                   env=_env(old_tree), check=True, stdout=subprocess.DEVNULL)
+
+
+def _merged(runs: list[dict]) -> dict:
+    """Median per stage over the rounds of :func:`_stage_times`."""
+    merged = dict(runs[0])
+    merged['stages'] = {stage: [statistics.median(r['stages'][stage][i] for r in runs)
+                                for i in (0, 1)] for stage in runs[0]['stages']}
+    merged['study_same'] = all(r['study_same'] for r in runs)
+    return merged
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--old-ref', default='8d777ff',
-                        help='git revision of the old path (default: 8d777ff)')
+    parser.add_argument('--old-ref', default='1d966eb',
+                        help='git revision of the old path (default: 1d966eb)')
     parser.add_argument('--runs', type=int, default=600, help='drops (default 600)')
     parser.add_argument('--repeat', type=int, default=3, help='timed study runs (median)')
     args = parser.parse_args()
@@ -144,18 +171,28 @@ def main() -> None:
         archive = subprocess.run(['git', '-C', str(ROOT), 'archive', args.old_ref, *PACKAGES],
                                  check=True, capture_output=True).stdout
         subprocess.run(['tar', '-x', '-C', str(old_tree)], input=archive, check=True)
+        _build_old_kernels(old_tree)
         paths = {'old': old_tree, 'new': None}
-        stages = {name: _stage_times(tree, args.runs, args.repeat)
-                  for name, tree in paths.items()}
-        whole = {}
-        for name, tree in paths.items():
-            out_dir = Path(tmp) / f'mc-{name}-{{run}}'
-            whole[name] = {
-                'montecarlo': _whole_process(tree, ['montecarlo', '--runs', str(args.runs),
-                                                    '--seed', '1', '--out', str(out_dir),
-                                                    '--no-progress']),
-                'drop': _whole_process(tree, ['drop', '--seed', '5']),
-            }
+        # Old and new take turns, so that a change of the shared machine's speed during the
+        # benchmark affects both alike.
+        rounds: dict[str, list[dict]] = {name: [] for name in paths}
+        for _ in range(2):
+            for name, tree in paths.items():
+                rounds[name].append(_stage_times(tree, args.runs, args.repeat))
+        stages = {name: _merged(runs) for name, runs in rounds.items()}
+        whole: dict[str, dict[str, tuple[float, float]]] = {name: {} for name in paths}
+        commands = {'montecarlo': ['montecarlo', '--runs', str(args.runs), '--seed', '1',
+                                   '--out', str(Path(tmp) / 'mc-{run}'), '--no-progress'],
+                    'drop': ['drop', '--seed', '5']}
+        for key, argv in commands.items():
+            timings: dict[str, list[tuple[float, float]]] = {name: [] for name in paths}
+            for run in range(3):
+                for name, tree in paths.items():
+                    timings[name].append(_whole_process(
+                        tree, [a.replace('{run}', f'{name}-{run}') for a in argv], count=1))
+            for name in paths:
+                whole[name][key] = (statistics.median(w for w, _ in timings[name]),
+                                    statistics.median(c for _, c in timings[name]))
     old, new = stages['old'], stages['new']
     print(f'\n{args.runs} drops, seed 1, paper law; stage times median of {args.repeat} '
           '(wall s / CPU s)')

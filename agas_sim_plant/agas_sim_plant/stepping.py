@@ -27,6 +27,7 @@ serial.
 from __future__ import annotations
 
 import ast
+from concurrent.futures import ThreadPoolExecutor
 import inspect
 import math
 import os
@@ -128,6 +129,30 @@ def _split_drops(n_drops: int) -> bool:
 
 _CPUS = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else (
     os.cpu_count() or 1)
+
+_STEPPING_THREAD: ThreadPoolExecutor | None = None
+
+
+def _stepping_thread() -> ThreadPoolExecutor:
+    """Return the process's second stepping thread, started at its first use.
+
+    A new thread per call costs about 0.1 ms on the development machine, a hand-over to a
+    waiting one about a third of that.
+    """
+    global _STEPPING_THREAD
+    if _STEPPING_THREAD is None:
+        _STEPPING_THREAD = ThreadPoolExecutor(max_workers=1, thread_name_prefix='agas-stepping')
+    return _STEPPING_THREAD
+
+
+def _forget_stepping_thread() -> None:
+    """In a forked child: the parent's thread is not there; start a new one when needed."""
+    global _STEPPING_THREAD
+    _STEPPING_THREAD = None
+
+
+if hasattr(os, 'register_at_fork'):
+    os.register_at_fork(after_in_child=_forget_stepping_thread)
 
 
 def _serial_kernel() -> Callable[..., None]:
@@ -481,13 +506,13 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
               float(ground_msl_m), table_k, slope_k, limits_k,
               *(float(c) for c in constants), float(dt_s), int(steps0), int(n_steps))
 
-    def run(columns: slice) -> None:
-        """Step the drops ``columns`` (a slice of the arrays: views, written in place)."""
-        kernel(state_k[:, columns], response_k[:, columns], target_k[:, columns],
-               decay_half_k[columns], decay_full_k[columns], heading0_k[columns],
-               rate_k[columns], *scalars, row_base_k[columns], *tables, trace_k[columns],
-               int(trace.shape[2]), landed_k[columns], landing_k[columns],
-               drop_steps_k[columns])
+    def arguments(columns: slice) -> tuple[Any, ...]:
+        """Return the kernel's arguments for the drops ``columns`` (views, written in place)."""
+        return (state_k[:, columns], response_k[:, columns], target_k[:, columns],
+                decay_half_k[columns], decay_full_k[columns], heading0_k[columns],
+                rate_k[columns], *scalars, row_base_k[columns], *tables, trace_k[columns],
+                int(trace.shape[2]), landed_k[columns], landing_k[columns],
+                drop_steps_k[columns])
 
     if not compiled:
         kernel(state_k, response_k, target_k, decay_half_k, decay_full_k, heading0_k, rate_k,
@@ -496,14 +521,14 @@ def advance_drops(state: FloatArray, response: FloatArray, target: FloatArray,
     elif kernel is AHEAD_OF_TIME.compiled() and _split_drops(m):
         # The build releases the GIL: the second half of the drops on a second thread.
         half = (m + 1) // 2
-        other = threading.Thread(target=run, args=(slice(half, m),), name='agas-stepping')
-        other.start()
+        first, second = arguments(slice(0, half)), arguments(slice(half, m))
+        other = _stepping_thread().submit(kernel, *second)  # no Python there: the GIL free
         try:
-            run(slice(0, half))
+            kernel(*first)
         finally:
-            other.join()
+            other.result()
     else:
-        run(slice(0, m))
+        kernel(*arguments(slice(0, m)))
     if not compiled:
         for array, values in ((state, state_k), (response, response_k), (landed, landed_k),
                               (landing_t_s, landing_k), (drop_steps, drop_steps_k)):
