@@ -203,7 +203,7 @@ def _fly_guided(plant: Plant, gps: GpsEmulator, compass: CompassEmulator,
         plant.step(command, period_s)
         k += 1
         if progress is not None:
-            progress(int(plant.state.landed.sum()), n)
+            progress(plant.landed_count, n)
     return rec
 
 
@@ -226,7 +226,7 @@ def _fly_uncontrolled(plant: Plant, recorded: Plant | None, gps: GpsEmulator, pe
     while not plant.all_landed:
         plant.step(command, UNCONTROLLED_CHUNK_PERIODS * period_s)
         if progress is not None:
-            progress(int(plant.state.landed.sum()), n)
+            progress(plant.landed_count, n)
     n_samples = -(-plant.steps // steps)  # sample periods until the last drop landed
     rec: Record = {'t_s': [], 'pos': [], 'fix': [], 'released': []}
     if recorded is None:

@@ -213,6 +213,11 @@ class Plant:
         return bool(np.all(self._landed))
 
     @property
+    def landed_count(self) -> int:
+        """Return how many drops have landed (without copying the state)."""
+        return int(np.count_nonzero(self._landed))
+
+    @property
     def inputs_remaining(self) -> NDArray[np.int64]:
         """Shape (N,): releases left in the gas budget, -1 when it is not enforced."""
         return inputs_remaining(self._inputs_used, self._actuator)
