@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import re
 import signal
 
 from agas_guidance.batch import simulate_drops
@@ -116,12 +117,19 @@ def test_a_killed_node_fails_the_run_and_leaves_no_process(tmp_path: Path) -> No
 
 
 def test_a_stalled_graph_fails_the_run_and_leaves_no_process(tmp_path: Path) -> None:
-    """SIGSTOP the GPS emulator: after --timeout the run fails, naming what it waits for."""
+    """SIGSTOP the GPS emulator: after --timeout the run fails, naming what it waits for.
+
+    Mostly that is the GPS fix. A GPS stopped inside a publish may have sent its fix to
+    the supervisor but not to the guidance (DDS writes to each reader in turn); the run
+    then waits for the guidance's command of that step, and says so.
+    """
     sitl = _run_until_flying(tmp_path, '--timeout', '2')
     os.kill(sitl.pids['gps_emulator'], signal.SIGSTOP)
     code, out, err = sitl.finish(timeout_s=15.0)
     assert code == 1, out + err
-    assert 'stalled' in err and 'gps_emulator' in err, err
+    assert re.search(r'stalled: no new step for 2 s at step \d+ .*waiting for the '
+                     r'(GPS fix of step \d+ \(gps_emulator\)'
+                     r'|riser command of step \d+ \(guidance_controller\))', err), err
     _assert_nothing_left(sitl)
 
 
