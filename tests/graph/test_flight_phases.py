@@ -91,7 +91,9 @@ def fly_log(sandbox: RosSandbox, listener: tuple[Node, Callable[[], None]], tmp_
                                 str(run_dir), '--domain-id', str(sandbox.domain_id),
                                 # /clock and the fixes come on separate topics: the node
                                 # may take a fix before the clock ticks that preceded it.
-                                '-p', 'max_future_s:=2.0', *extra])
+                                # At SPEED 1000x, 30 s of stamps are 30 ms of wall time
+                                # (2 s, 2 ms, refused 5 fixes of 6467 in a loaded run).
+                                '-p', 'max_future_s:=30.0', *extra])
     statuses: list[GuidanceStatus] = []
     commands: list[RiserCommand] = []
     # Deep enough for the whole flight.
