@@ -452,7 +452,7 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
     cancel = threading.Event()
     n = len(scenarios)
 
-    def stage(name: str) -> ProgressCallback | None:
+    def stage(name: str) -> ProgressCallback:
         def report(done: int, total: int) -> None:
             if cancel.is_set():
                 raise _Cancelled
@@ -501,7 +501,7 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
             sensors = drawn.result()
             second = pool.submit(free, plans)
             first = controlled(plans, sensors)
-        except BaseException:
+            return StudyFlights(plans, first, second.result(), wall_s, True)
+        except BaseException:  # an error, or Ctrl-C while waiting: stop the other thread
             cancel.set()
             raise
-        return StudyFlights(plans, first, second.result(), wall_s, True)
