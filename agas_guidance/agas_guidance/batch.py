@@ -24,6 +24,8 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+import os
+import sys
 import threading
 import time
 from typing import Any, Callable, Mapping, Sequence
@@ -424,6 +426,29 @@ class _Cancelled(Exception):
     """Raised in the baseline's thread when the controlled flight failed."""
 
 
+BASELINE_NICE = 10
+"""How much lower the baseline flight's thread is scheduled (Linux ``nice`` increment)."""
+
+
+def _yield_to_the_law_flight() -> None:
+    """Lower the calling thread's scheduling priority (Linux: a thread's own nice value).
+
+    The law's flight splits its plant kernel over both cores; a baseline on equal terms
+    takes half of one of them and the law's flight waits for its slower half. Scheduled
+    below it, the baseline runs in the time the law's flight leaves a core idle (while it
+    decides). Only on Linux, where a thread is a task of its own id (elsewhere the id
+    could name another process); where it cannot be done this does nothing.
+    """
+    if not sys.platform.startswith('linux'):
+        return
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid)
+                       + BASELINE_NICE)
+    except OSError:
+        pass
+
+
 def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper',
                            law_params: Mapping[str, Any] | None = None,
                            guidance: GuidanceParams = GuidanceParams(),
@@ -471,6 +496,8 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
         return made
 
     def free(plans: Plan) -> BatchResult:
+        if overlapping:
+            _yield_to_the_law_flight()
         t0 = time.perf_counter()
         result = simulate_drops(scenarios, controller='none', guidance=guidance, plan=plans,
                                 record_tracks=record_tracks, progress=stage('uncontrolled'),
@@ -487,7 +514,8 @@ def simulate_with_baseline(scenarios: Sequence[DropScenario], law: str = 'paper'
         return result
 
     two_flights = law != 'none' and baseline
-    if not (two_flights and (spare_core() if overlap is None else overlap)):
+    overlapping = two_flights and (spare_core() if overlap is None else overlap)
+    if not overlapping:
         plans = plan if plan is not None else planned()
         if law == 'none':
             return StudyFlights(plans, None, free(plans), wall_s, False)

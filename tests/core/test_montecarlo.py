@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 
 from agas_guidance.batch import simulate_drops
 from agas_guidance.scenario import draw_scenario, drop_seeds, ScenarioConfig
@@ -128,6 +129,29 @@ def test_the_baseline_flown_beside_the_law_is_the_same_numbers():
         assert _flight_bytes(flights.controlled) == _flight_bytes(alone[0])
         assert _flight_bytes(flights.uncontrolled) == _flight_bytes(alone[1])
     assert set(together.wall_s) == {'planning', 'controlled', 'uncontrolled'}
+
+
+@pytest.mark.skipif(not sys.platform.startswith('linux'), reason='thread nice values: Linux')
+def test_the_baseline_thread_runs_below_the_law_flight():
+    """The baseline's thread is re-niced (it yields the cores to the law's flight), not ours."""
+    import os
+    import threading
+
+    from agas_guidance.batch import BASELINE_NICE, simulate_with_baseline
+
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    seen = []
+
+    def progress(stage, done, total):
+        if stage == 'uncontrolled':
+            seen.append((threading.current_thread() is threading.main_thread(),
+                         os.getpriority(os.PRIO_PROCESS, threading.get_native_id())))
+
+    scenarios = [draw_scenario(s) for s in drop_seeds(6, 8)]
+    simulate_with_baseline(scenarios, progress=progress, overlap=True)
+    assert seen and all(not main and nice == min(mine + BASELINE_NICE, 19)
+                        for main, nice in seen), seen
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine
 
 
 def test_sensors_drawn_for_another_flight_are_refused():
