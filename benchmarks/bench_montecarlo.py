@@ -9,7 +9,7 @@ the wall time, much less the CPU time) and the load average:
   machine code loaded), and the drawing of the scenarios; then the study as `agas
   montecarlo` runs it (``simulate_with_baseline``: the law flight's sensor errors drawn
   while the plans are made, the uncontrolled flight on a second thread while the law's
-  flies), the goal's figure;
+  flies), median of 3, the goal's figure;
 * one drop at a time (``--single`` of them), against their rows of the batch;
 * the whole command as a child process (``python -m agas_tools.cli montecarlo ...
   --no-progress``), wall and the child's user + system CPU.
@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -66,8 +67,11 @@ def main() -> None:
     result, fly_w, fly_c = _timed(simulate_drops, scenarios, plan=plan, record_tracks=12)
     _, free_w, free_c = _timed(simulate_drops, scenarios, controller='none', plan=plan,
                                record_tracks=12)
-    # The study as `agas montecarlo` runs it: the plans and both flights, on two threads.
-    _, study_w, study_c = _timed(simulate_with_baseline, scenarios, record_tracks=12)
+    # The study as `agas montecarlo` runs it: the plans and both flights, on two threads;
+    # median of 3 (wall and CPU each).
+    runs = [_timed(simulate_with_baseline, scenarios, record_tracks=12)[1:] for _ in range(3)]
+    study_w = statistics.median(w for w, _ in runs)
+    study_c = statistics.median(c for _, c in runs)
 
     t0 = time.perf_counter()
     singles = [simulate_drops([s]) for s in scenarios[:args.single]]
