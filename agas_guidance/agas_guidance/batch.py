@@ -158,10 +158,10 @@ def sensor_sample_counts(scenario: DropScenario, gps_period_ns: int, compass_per
             scenario.n_sensor_samples * control_ns // compass_period_ns + 1)
 
 
-def _plant(scenarios: Sequence[DropScenario], release_enu_m: NDArray[np.float64],
-           models: ModelParams, guidance: GuidanceParams) -> Plant:
-    """Return the plant of the scenarios' drops, released at ``release_enu_m``."""
-    config = common_config(scenarios)
+def _plant(config: ScenarioConfig, scenarios: Sequence[DropScenario],
+           release_enu_m: NDArray[np.float64], models: ModelParams,
+           guidance: GuidanceParams) -> Plant:
+    """Return the plant of the scenarios' drops (of ``config``), released at ``release_enu_m``."""
     return Plant(
         models.canopy_for(config.canopy),
         WindProfile.stack([s.actual_wind for s in scenarios]),
@@ -261,10 +261,11 @@ class FlightSensors:
     made_for: tuple[Any, ...]
 
 
-def _sensors_key(scenarios: Sequence[DropScenario], uncontrolled: bool, n_rec: int,
+def _sensors_key(config: ScenarioConfig, scenarios: Sequence[DropScenario],
+                 uncontrolled: bool, n_rec: int,
                  origin: GeoOrigin, models: ModelParams, gps_period_s: float | None,
                  compass_period_s: float | None) -> tuple[Any, ...]:
-    return (common_config(scenarios), tuple(s.seed for s in scenarios), uncontrolled, n_rec,
+    return (config, tuple(s.seed for s in scenarios), uncontrolled, n_rec,
             origin, models, gps_period_s, compass_period_s)
 
 
@@ -282,7 +283,7 @@ def flight_sensors(scenarios: Sequence[DropScenario], uncontrolled: bool = False
         config, gps_period_s, compass_period_s)
     counts = [sensor_sample_counts(s, fix_period_ns, compass_period_ns) for s in scenarios]
     n_rec = min(int(record_tracks), len(scenarios))
-    key = _sensors_key(scenarios, uncontrolled, n_rec, origin, models, gps_period_s,
+    key = _sensors_key(config, scenarios, uncontrolled, n_rec, origin, models, gps_period_s,
                        compass_period_s)
     drops = scenarios[:n_rec] if uncontrolled else scenarios
     gps = GpsEmulator([s.gps_seed for s in drops], [s.sa_on for s in drops],
@@ -345,20 +346,20 @@ def simulate_drops(scenarios: Sequence[DropScenario], controller: str | None = N
     period_s, fix_period_ns, compass_period_ns = sensor_periods(
         config, gps_period_s, compass_period_s)
     phases = replace(phases, control_period_s=config.control_period_s)
-    plant = _plant(scenarios, release_enu_m, models, guidance)
+    plant = _plant(config, scenarios, release_enu_m, models, guidance)
     n_rec = min(int(record_tracks), n)
     uncontrolled = law_name == 'none'
     if sensors is None:
         sensors = flight_sensors(scenarios, uncontrolled, n_rec, origin, models, gps_period_s,
                                  compass_period_s)
-    elif sensors.made_for != _sensors_key(scenarios, uncontrolled, n_rec, origin, models,
+    elif sensors.made_for != _sensors_key(config, scenarios, uncontrolled, n_rec, origin, models,
                                           gps_period_s, compass_period_s):
         raise ValueError('sensors drawn for other drops or settings than this flight')
     control = GuidanceController(plan, origin, guidance, law=law_name, law_params=law_params,
                                  phases=phases)
     control.arm(np.ones(n, dtype=bool))
     if uncontrolled:
-        recorded = (_plant(scenarios[:n_rec], release_enu_m[:n_rec], models, guidance)
+        recorded = (_plant(config, scenarios[:n_rec], release_enu_m[:n_rec], models, guidance)
                     if n_rec else None)
         rec = _fly_uncontrolled(plant, recorded, sensors.gps, period_s, progress)
     else:

@@ -126,14 +126,13 @@ def fly_chunk(start: int, stop: int, spec: StudySpec,
         record_tracks=tracks, models=spec.models, baseline=spec.baseline)
     times.update(flights.wall_s)
     times['planning'] += drawn_s
-    controlled, uncontrolled = flights.controlled, flights.uncontrolled
+    controlled, free = flights.controlled, flights.uncontrolled
     if progress is not None:
         for stage in ('planning', 'controlled', 'uncontrolled'):
             if stage in flights.wall_s:
                 progress(stage, n, n)
-    base = controlled or uncontrolled
+    base = controlled or free
     assert base is not None
-    free = uncontrolled if uncontrolled is not None else None
     nan = np.full(n, np.nan)
     factors = [s.factors() for s in scenarios]
     columns: dict[str, NDArray] = {'index': np.arange(start, stop, dtype=np.int64)}
