@@ -21,7 +21,8 @@ threads: built by numba at run time and called from the main thread, the drops a
 shared out over the cores (numba's ``prange`` on its workqueue threading layer); from any
 other thread (a Dask worker's task threads) a serial build of the same kernel runs, since
 that layer must not be entered by two threads at once. The ahead-of-time build is
-serial.
+serial and releases the GIL: from the main thread :func:`advance_drops` runs half of a
+call's drops on a second thread (:data:`SPLIT_FROM_DROPS`).
 """
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ SPLIT_FROM_DROPS = 64
 """From this many drops in one call, the ahead-of-time kernel runs on two threads.
 
 Only from the main thread (a Dask worker's task threads share their machine already) and
-on a machine with two cores or more. Starting the thread costs tens of microseconds; 64
-drops of a 20-step call take about 0.1 ms (judgment).
+on a machine with two cores or more. Handing work to the waiting second thread costs
+about 35 microseconds; 64 drops of a 20-step call take about 0.1 ms (judgment).
 """
 
 
