@@ -210,7 +210,8 @@ def _fly_guided(plant: Plant, gps: GpsEmulator, compass: CompassEmulator,
 
 
 UNCONTROLLED_CHUNK_PERIODS = 25
-"""Sample periods per plant call of an uncontrolled flight (progress is reported per call)."""
+"""Sample periods per plant call of an uncontrolled flight (progress is reported per call;
+judgment: few calls per flight, progress still every 25 s of flight)."""
 
 
 def _fly_uncontrolled(plant: Plant, recorded: Plant | None, gps: GpsEmulator, period_s: float,
@@ -428,7 +429,8 @@ class _Cancelled(Exception):
 
 
 BASELINE_NICE = 10
-"""How much lower the baseline flight's thread is scheduled (Linux ``nice`` increment)."""
+"""How much lower the baseline flight's thread is scheduled (Linux ``nice`` increment;
+judgment: well below the law's flight, which then runs as fast as alone, measured)."""
 
 
 def _yield_to_the_law_flight() -> None:

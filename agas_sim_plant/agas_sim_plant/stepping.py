@@ -110,7 +110,8 @@ SPLIT_FROM_DROPS = 64
 
 Only from the main thread (a Dask worker's task threads share their machine already) and
 on a machine with two cores or more. Handing work to the waiting second thread costs
-about 35 microseconds; 64 drops of a 20-step call take about 0.1 ms (judgment).
+about 35 microseconds (measured on the development machine); 64 drops of a 20-step call
+take about 0.1 ms; the threshold is judgment.
 """
 
 
